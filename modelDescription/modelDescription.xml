@@ -204,8 +204,14 @@
       description="The boat is within the scenario's goal tolerance of the goal">
       <Boolean/></ScalarVariable>
     <!-- index 50 --><ScalarVariable name="collided" valueReference="120" causality="output" variability="discrete" initial="calculated"
-      description="The boat has been inside an obstacle at some time of the run (latched)">
+      description="The boat has touched an obstacle (latched; contact is terminal: the boat rests at the surface where it touched, and arrived stays false)">
       <Boolean/></ScalarVariable>
+    <!-- index 51 --><ScalarVariable name="safety_interventions" valueReference="121" causality="output" variability="discrete" initial="calculated"
+      description="Braking manoeuvres of the safety layer: the predicted stop would have entered the D0/2 band of an obstacle (each followed by a re-plan once stopped)">
+      <Integer/></ScalarVariable>
+    <!-- index 52 --><ScalarVariable name="replans" valueReference="122" causality="output" variability="discrete" initial="calculated"
+      description="Re-plans from where the boat is (after braking, pushed off the path, a new goal)">
+      <Integer/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -215,7 +221,7 @@
       <Unknown index="38"/> <Unknown index="39"/> <Unknown index="40"/> <Unknown index="41"/>
       <Unknown index="42"/> <Unknown index="43"/> <Unknown index="44"/> <Unknown index="45"/>
       <Unknown index="46"/> <Unknown index="47"/> <Unknown index="48"/> <Unknown index="49"/>
-      <Unknown index="50"/>
+      <Unknown index="50"/> <Unknown index="51"/> <Unknown index="52"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="30"/> <Unknown index="31"/> <Unknown index="32"/> <Unknown index="33"/>
@@ -223,7 +229,7 @@
       <Unknown index="38"/> <Unknown index="39"/> <Unknown index="40"/> <Unknown index="41"/>
       <Unknown index="42"/> <Unknown index="43"/> <Unknown index="44"/> <Unknown index="45"/>
       <Unknown index="46"/> <Unknown index="47"/> <Unknown index="48"/> <Unknown index="49"/>
-      <Unknown index="50"/>
+      <Unknown index="50"/> <Unknown index="51"/> <Unknown index="52"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

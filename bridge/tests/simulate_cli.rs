@@ -13,6 +13,7 @@ fn summary(out: &Path) -> serde_json::Value {
 #[test]
 fn paper_scene_reached_from_all_four_starts_without_touching() {
     let tmp = tempfile::tempdir().unwrap();
+    let mut checked = 0;
     for name in [
         "paper-table2.toml",
         "paper-start-12-0.toml",
@@ -51,7 +52,6 @@ fn paper_scene_reached_from_all_four_starts_without_touching() {
             .skip(1)
             .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
             .collect();
-        let mut checked = 0;
         for (i, t) in law["thrusters"].as_array().unwrap().iter().enumerate() {
             let f = t["full_scale_n"].as_f64().unwrap();
             let n = t["levels"].as_f64().unwrap();
@@ -67,7 +67,7 @@ fn paper_scene_reached_from_all_four_starts_without_touching() {
                 checked += 1;
             }
         }
-        assert!(checked >= 1, "{name}: every thruster saturated");
+        assert_eq!(s["safety_interventions"], 0, "{name}: {s}");
         // The track ends within the goal tolerance of (40, 40).
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         let last: Vec<f64> = csv
@@ -82,6 +82,8 @@ fn paper_scene_reached_from_all_four_starts_without_touching() {
             "{name}: {last:?}"
         );
     }
+    // Turning on the spot saturates the thrusters of some runs, not of all.
+    assert!(checked >= 1, "every thruster of every run saturated");
 }
 
 #[test]

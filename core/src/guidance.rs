@@ -88,18 +88,34 @@ pub struct GuidanceGains {
     pub slow_clearance: f64,
     /// Smallest speed factor of that reduction, in (0, 1].
     pub min_speed_factor: f64,
+    /// Lookahead time `T_Δ`: the LOS lookahead is `Δ = T_Δ·U` within `[min_lookahead,
+    /// lookahead]`, s.
+    pub lookahead_time: f64,
+    /// Smallest LOS lookahead `Δ_min`, m.
+    pub min_lookahead: f64,
+    /// Heading error at and beyond which the boat turns on the spot (no surge), rad.
+    pub spot_turn: f64,
+    /// Flow guidance: clearance (of the boat and of the path ahead) beyond which the boat may
+    /// follow the flow's direction instead of holding the planned path, m.
+    pub far_clearance: f64,
+    /// Distance from the planned path beyond which the boat re-plans from where it is, m.
+    pub replan_deviation: f64,
+    /// The speed schedule's vessel shares and design stopping distance.
+    pub schedule: crate::safety::ScheduleParams,
 }
 
 impl Default for GuidanceGains {
-    /// Flow guidance at the planner speed, `k_u = 1 /s`, `ω = 1.5 rad/s`, `ζ = 0.9`, arrival
-    /// radius 2 m, lookahead 2 m, current feed-forward on, preview 0.4 m, slow below 0.8 m of
-    /// clearance down to 50 % of the speed.
+    /// Flow guidance at the planner speed, `k_u = 1 /s`, `ω = 2.5 rad/s`, `ζ = 0.9`, arrival
+    /// radius 2 m, lookahead `Δ = 1.5 s × U` within 0.6-2 m, current feed-forward on, preview
+    /// 0.4 m, slow below 0.8 m of clearance down to 50 % of the speed, turn on the spot beyond
+    /// 0.4 rad (23°) of heading error, flow direction only beyond 2.5 m of clearance, re-plan
+    /// beyond 0.5 m off the path, the default schedule shares.
     fn default() -> Self {
         Self {
             law: GuidanceLaw::Flow,
             speed: None,
             speed_gain: 1.0,
-            heading_omega: 1.5,
+            heading_omega: 2.5,
             heading_zeta: 0.9,
             arrival_radius: 2.0,
             lookahead: 2.0,
@@ -107,6 +123,12 @@ impl Default for GuidanceGains {
             preview: 0.4,
             slow_clearance: 0.8,
             min_speed_factor: 0.5,
+            lookahead_time: 1.5,
+            min_lookahead: 0.6,
+            spot_turn: 0.4,
+            far_clearance: 2.5,
+            replan_deviation: 0.5,
+            schedule: crate::safety::ScheduleParams::default(),
         }
     }
 }
@@ -125,6 +147,21 @@ impl GuidanceGains {
         check_positive(|| "guidance.heading_zeta ζ".into(), self.heading_zeta)?;
         check_positive(|| "guidance.arrival_radius (m)".into(), self.arrival_radius)?;
         check_positive(|| "guidance.lookahead Δ (m)".into(), self.lookahead)?;
+        check_positive(
+            || "guidance.lookahead_time T_Δ (s)".into(),
+            self.lookahead_time,
+        )?;
+        check_positive(
+            || "guidance.min_lookahead Δ_min (m)".into(),
+            self.min_lookahead,
+        )?;
+        check_positive(|| "guidance.spot_turn (rad)".into(), self.spot_turn)?;
+        check_positive(|| "guidance.far_clearance (m)".into(), self.far_clearance)?;
+        check_positive(
+            || "guidance.replan_deviation (m)".into(),
+            self.replan_deviation,
+        )?;
+        self.schedule.validate()?;
         for (what, v) in [
             ("guidance.preview (m)", self.preview),
             ("guidance.slow_clearance (m)", self.slow_clearance),
@@ -186,7 +223,6 @@ pub fn desired_force(
     current_ned: [f64; 2],
     yaw_rate_ff: f64,
 ) -> GuidanceOutput {
-    let [u, v, r] = s.nu;
     let psi = s.eta[2];
     let c = if g.current_feedforward {
         current_ned
@@ -198,20 +234,289 @@ pub fn desired_force(
     let heading = if speed > 1e-9 { w[1].atan2(w[0]) } else { psi };
     let e = wrap_angle(heading - psi);
     let u_d = speed * e.cos().max(0.0);
+    loops(p, g, s, c, heading, u_d, yaw_rate_ff)
+}
+
+/// The surge and heading loops (module docs) for heading `heading` (rad) and surge speed
+/// through the water `u_d` (m/s), in the feed-forward current `c` (m/s).
+fn loops(
+    p: &VesselParams,
+    g: &GuidanceGains,
+    s: &VesselState,
+    c: [f64; 2],
+    heading: f64,
+    u_d: f64,
+    yaw_rate_ff: f64,
+) -> GuidanceOutput {
+    let [u, v, r] = s.nu;
+    let psi = s.eta[2];
+    let e = wrap_angle(heading - psi);
     // Velocity through the water (the real current, which the dynamics use, is the feed-forward
     // one when it is on).
     let (sn, cs) = psi.sin_cos();
     let ur = u - (cs * c[0] + sn * c[1]);
     let vr = v - (-sn * c[0] + cs * c[1]);
     let x = p.d11 * u_d - p.m22 * vr * r + p.m11 * g.speed_gain * (u_d - ur);
-    let om = g.heading_omega;
+    let om = heading_omega(p, g);
     let n = p.d33 * r
         + (p.m22 - p.m11) * ur * vr
         + p.m33 * (om * om * e + 2.0 * g.heading_zeta * om * (yaw_rate_ff - r));
+    // Sway (only a vessel with a side thruster can act on it; eq 13's layout has no Y row):
+    // the drift through the water damped, `v̇_r = -k_u v_r`.
+    let y = -p.m22 * g.speed_gain * vr;
     GuidanceOutput {
-        td: [x, 0.0, n],
+        td: [x, y, n],
         heading,
         surge: u_d,
+    }
+}
+
+/// The heading loop's natural frequency for vessel `p`: `ω` of the gains, but no more than
+/// `sqrt(N_max / (m33 · 0.25 rad))`, so that a heading error of a quarter radian asks for no
+/// more than the largest yaw moment the thrusters give ([`crate::safety::Capability`]): a
+/// saturated heading loop overshoots. Otter (paper layout): 2.63 rad/s; CyberShip II:
+/// 0.56 rad/s.
+pub fn heading_omega(p: &VesselParams, g: &GuidanceGains) -> f64 {
+    let cap = crate::safety::Capability::of(p);
+    g.heading_omega.min((cap.max_yaw / (p.m33 * 0.25)).sqrt())
+}
+
+/// Path-following force: course over ground `course` (rad) at speed `speed` (m/s) in the
+/// current `current_ned`, with the yaw-rate feed-forward `yaw_rate_ff` (rad/s).
+///
+/// The heading is the course through the water less the measured drift angle
+/// `β = atan2(v_r, u_r)` (sway through the water makes a boat's course differ from its
+/// heading in a turn; clamped to ±0.5 rad and only above 0.1 m/s of surge). The surge speed is
+/// `speed` scaled by `clamp((cos e - cos e_s)/(1 - cos e_s), 0, 1)`, `e` the heading error and
+/// `e_s` [`GuidanceGains::spot_turn`]: beyond `e_s` the boat turns on the spot (differential
+/// thrust) before it moves on. At zero speed the heading still turns to `course`.
+pub fn track_force(
+    p: &VesselParams,
+    g: &GuidanceGains,
+    s: &VesselState,
+    course: f64,
+    speed: f64,
+    current_ned: [f64; 2],
+    yaw_rate_ff: f64,
+) -> GuidanceOutput {
+    let psi = s.eta[2];
+    let c = if g.current_feedforward {
+        current_ned
+    } else {
+        [0.0; 2]
+    };
+    let (sc, cc) = course.sin_cos();
+    let w = [speed * cc - c[0], speed * sc - c[1]];
+    let ws = w[0].hypot(w[1]);
+    let chi_w = if ws > 1e-6 { w[1].atan2(w[0]) } else { course };
+    let (sn, cs) = psi.sin_cos();
+    let ur = s.nu[0] - (cs * c[0] + sn * c[1]);
+    let vr = s.nu[1] - (-sn * c[0] + cs * c[1]);
+    let beta = if ur > 0.1 {
+        vr.atan2(ur).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    let heading = chi_w - beta;
+    let e = wrap_angle(heading - psi);
+    let ce = g.spot_turn.min(std::f64::consts::PI).cos();
+    let f = ((e.cos() - ce) / (1.0 - ce)).clamp(0.0, 1.0);
+    loops(p, g, s, c, heading, ws * f, yaw_rate_ff)
+}
+
+/// A planned path prepared for tracking: points, arc length, clearance, curvature and the
+/// speed each point allows.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackedPath {
+    /// Points `[x, y]`, m (NED).
+    pub points: Vec<[f64; 2]>,
+    /// Arc length at each point, m.
+    pub s: Vec<f64>,
+    /// Clearance of each point, m.
+    pub clearance: Vec<f64>,
+    /// Signed curvature `κ = dχ/ds` at each point (positive turning to starboard), 1/m,
+    /// averaged over a window of about 0.5 m (the streamline's steps are short and can zig-zag
+    /// in a band).
+    pub curvature: Vec<f64>,
+    /// Speed allowed at each point ([`crate::safety::SpeedSchedule::limit`]; 0 at the end), m/s.
+    pub limit: Vec<f64>,
+    /// Whether the path ends at the goal (a stalled plan ends where it stalled).
+    pub reaches_goal: bool,
+}
+
+/// Where the boat is relative to a [`TrackedPath`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection {
+    /// Segment index (points `k`, `k + 1`).
+    pub segment: usize,
+    /// Arc length of the nearest point, m.
+    pub s: f64,
+    /// Cross-track error, m, positive to starboard of the path.
+    pub cross_track: f64,
+    /// Course of the segment, rad.
+    pub course: f64,
+}
+
+impl TrackedPath {
+    /// Prepares `points` (with their `clearance`, m) for the schedule `sched` and gains `g`.
+    pub fn new(
+        points: Vec<[f64; 2]>,
+        clearance: Vec<f64>,
+        reaches_goal: bool,
+        sched: &crate::safety::SpeedSchedule,
+        g: &GuidanceGains,
+    ) -> Self {
+        let n = points.len();
+        let mut s = vec![0.0; n];
+        for k in 1..n {
+            s[k] =
+                s[k - 1] + (points[k][0] - points[k - 1][0]).hypot(points[k][1] - points[k - 1][1]);
+        }
+        let mut path = Self {
+            points,
+            s,
+            clearance,
+            curvature: vec![0.0; n],
+            limit: Vec::new(),
+            reaches_goal,
+        };
+        // Curvature at each point from the triangle of the path's points `w` m before and after
+        // it (κ = 2θ/(|AB| + |BC|), θ the turn at B): a kink of θ counts as θ over 2w, and the
+        // streamline's short zig-zags within a band average out.
+        let w = 0.5;
+        for k in 1..n.saturating_sub(1) {
+            let b = path.points[k];
+            let a = path.at(k, path.s[k] - w);
+            let c = path.at(k, path.s[k] + w);
+            let (l1, l2) = (
+                (b[0] - a[0]).hypot(b[1] - a[1]),
+                (c[0] - b[0]).hypot(c[1] - b[1]),
+            );
+            if l1 > 1e-9 && l2 > 1e-9 {
+                let th =
+                    wrap_angle((c[1] - b[1]).atan2(c[0] - b[0]) - (b[1] - a[1]).atan2(b[0] - a[0]));
+                path.curvature[k] = 2.0 * th / (l1 + l2);
+            }
+        }
+        let (curvature, clearance) = (&path.curvature, &path.clearance);
+        let mut limit: Vec<f64> = (0..n)
+            .map(|k| sched.limit(curvature[k], clearance_factor(clearance[k], g)))
+            .collect();
+        if let Some(l) = limit.last_mut() {
+            *l = 0.0;
+        }
+        path.limit = limit;
+        path
+    }
+
+    /// Length of the path, m.
+    pub fn length(&self) -> f64 {
+        self.s.last().copied().unwrap_or(0.0)
+    }
+
+    /// The nearest point of the segments from `*segment - 1` up to `window` m ahead of it;
+    /// `segment` is updated. `None` for a path of fewer than two points.
+    pub fn project(&self, p: [f64; 2], segment: &mut usize, window: f64) -> Option<Projection> {
+        let n = self.points.len();
+        if n < 2 {
+            return None;
+        }
+        let first = (*segment).min(n - 2).saturating_sub(1);
+        let s_end = self.s[first + 1] + window;
+        let mut best = (f64::INFINITY, first, 0.0);
+        let mut k = first;
+        while k < n - 1 && (k == first || self.s[k] <= s_end) {
+            let (a, b) = (self.points[k], self.points[k + 1]);
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let l2 = d[0] * d[0] + d[1] * d[1];
+            let t = if l2 > 0.0 {
+                (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let dist = (p[0] - a[0] - t * d[0]).hypot(p[1] - a[1] - t * d[1]);
+            if dist < best.0 - 1e-12 {
+                best = (dist, k, t);
+            }
+            k += 1;
+        }
+        let (dist, k, t) = best;
+        *segment = k;
+        let sb = self.s[k] + t * (self.s[k + 1] - self.s[k]);
+        // The path's course at the projection: the chord over ±0.25 m (the streamline's short
+        // steps can kink by a few degrees); the cross-track error is the distance to the
+        // nearest point, signed by the side of that course the boat is on.
+        let (a, b) = (self.at(k, sb - 0.25), self.at(k, sb + 0.25));
+        let chi = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let (a, d) = (
+            self.points[k],
+            [
+                self.points[k + 1][0] - self.points[k][0],
+                self.points[k + 1][1] - self.points[k][1],
+            ],
+        );
+        let q = [a[0] + t * d[0], a[1] + t * d[1]];
+        let side = -(p[0] - q[0]) * chi.sin() + (p[1] - q[1]) * chi.cos();
+        Some(Projection {
+            segment: k,
+            s: sb,
+            cross_track: if side >= 0.0 { dist } else { -dist },
+            course: chi,
+        })
+    }
+
+    /// The point at arc length `s` (m), clamped to the path, searching from segment `k`.
+    pub fn at(&self, mut k: usize, s: f64) -> [f64; 2] {
+        let n = self.points.len();
+        if n < 2 {
+            return self.points.first().copied().unwrap_or([0.0; 2]);
+        }
+        let s = s.clamp(0.0, self.s[n - 1]);
+        k = k.min(n - 2);
+        while k > 0 && self.s[k] > s {
+            k -= 1;
+        }
+        while k + 2 < n && self.s[k + 1] < s {
+            k += 1;
+        }
+        let l = self.s[k + 1] - self.s[k];
+        let t = if l > 0.0 {
+            ((s - self.s[k]) / l).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (a, b) = (self.points[k], self.points[k + 1]);
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    }
+
+    /// The scheduled speed at arc length `s_b` (m) of segment `k`, for a boat at `speed` (m/s):
+    /// the least [`crate::safety::SpeedSchedule::reach`] of the points ahead within the
+    /// schedule's horizon, and the largest curvature magnitude and least clearance met within
+    /// `lookahead` m.
+    pub fn schedule(
+        &self,
+        sched: &crate::safety::SpeedSchedule,
+        k: usize,
+        s_b: f64,
+        speed: f64,
+        lookahead: f64,
+    ) -> (f64, f64, f64) {
+        let horizon = sched.horizon(speed).max(lookahead);
+        let mut u = sched.cruise;
+        let mut kappa: f64 = 0.0;
+        let mut clear = f64::INFINITY;
+        for j in (k + 1)..self.points.len() {
+            let ahead = self.s[j] - s_b;
+            if ahead > horizon {
+                break;
+            }
+            u = u.min(sched.reach(self.limit[j], ahead, speed));
+            if ahead <= lookahead {
+                kappa = kappa.max(self.curvature[j].abs());
+                clear = clear.min(self.clearance[j]);
+            }
+        }
+        (u, kappa, clear)
     }
 }
 

@@ -21,6 +21,7 @@
 //! - [`allocation`]: box-constrained QP thrust allocation (eq 14) with clarabel.
 //! - [`guidance`]: from the flow (or LOS) to the desired force and moment `T_d`.
 //! - [`fitting`]: constant-thrust fitting (eqs 15-40, 54, 57) and the online quantiser.
+//! - [`safety`]: what the vessel can do, the speed schedule, the stopping-distance safety layer.
 //! - [`sim`]: a closed-loop run as a plain value that can be stepped, copied and serialized.
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
@@ -35,6 +36,7 @@ pub mod guidance;
 pub mod metrics;
 pub mod obstacle;
 pub mod planner;
+pub mod safety;
 pub mod scenario;
 pub mod sim;
 pub mod thrusters;

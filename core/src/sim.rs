@@ -26,10 +26,15 @@ use crate::allocation::{Allocator, DEFAULT_EPSILON};
 use crate::error::{check_finite, check_positive, Error};
 use crate::fitting::{FittingParams, LevelGrid, OnlineQuantizer};
 use crate::flow::{FlowField, FlowMemo};
-use crate::guidance::{self, GuidanceGains, GuidanceLaw};
+use crate::guidance::{self, GuidanceGains, GuidanceLaw, TrackedPath};
+use crate::safety::{self, Capability, SafetyConfig, SpeedSchedule};
 use crate::scenario::{Mode, Scenario};
 use crate::vessel::{rk4_step, VesselParams, VesselState};
 use crate::Vec3;
+
+/// Clearance below which the boat is in contact with an obstacle, m (a start exactly on a
+/// surface, F = 1, is not contact).
+const CONTACT: f64 = -1e-9;
 
 /// Who moves the boat.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -62,6 +67,12 @@ pub struct SimConfig {
     pub initial_heading: Option<f64>,
     /// Time after which drivers give up, s (the simulation itself runs on).
     pub time_limit: f64,
+    /// The safety layer (stopping-distance prediction, braking, re-planning).
+    pub safety: SafetyConfig,
+    /// Open loop: a constant desired force `T_d = [X N, Y N, N N·m]` instead of the guidance,
+    /// the boat starting towards the goal (tests that drive a boat at an obstacle on purpose;
+    /// the safety layer still acts unless switched off).
+    pub open_loop: Option<[f64; 3]>,
 }
 
 impl SimConfig {
@@ -83,6 +94,8 @@ impl SimConfig {
             allocation_epsilon: DEFAULT_EPSILON,
             initial_heading: None,
             time_limit,
+            safety: SafetyConfig::default(),
+            open_loop: None,
         };
         c.validate()?;
         Ok(c)
@@ -94,6 +107,12 @@ impl SimConfig {
         self.vessel.validate(&self.vessel.name)?;
         self.fitting.validate(self.vessel.thrusters.len())?;
         self.guidance.validate()?;
+        self.safety.validate()?;
+        if let Some(td) = self.open_loop {
+            for (i, v) in td.iter().enumerate() {
+                check_finite(|| format!("open-loop T_d[{i}]"), *v)?;
+            }
+        }
         check_positive(|| "sim dt (s)".into(), self.dt)?;
         check_positive(|| "allocation ε".into(), self.allocation_epsilon)?;
         check_positive(|| "time limit (s)".into(), self.time_limit)?;
@@ -153,8 +172,13 @@ pub struct SimOutputs {
     pub distance_to_goal: f64,
     /// The boat has come within the goal tolerance (latched until the goal changes).
     pub arrived: bool,
-    /// The boat has been inside an obstacle at some step (latched).
+    /// The boat has touched an obstacle (latched; the boat rests where it touched).
     pub collided: bool,
+    /// Slots in which the safety layer braked instead of following the guidance (counted once
+    /// per braking manoeuvre).
+    pub safety_interventions: u64,
+    /// Re-plans from where the boat is (after braking, off the path, retargeting).
+    pub replans: u64,
 }
 
 /// What the controller decided for one slot (for logs and figures).
@@ -216,11 +240,14 @@ pub struct Simulation {
     memo: FlowMemo,
     /// Flow memory of the preview queries (kept apart so they cannot change `memo`'s choices).
     memo_ahead: FlowMemo,
-    /// Planned path `[x, y]` for LOS (empty with flow guidance).
-    path: Vec<[f64; 2]>,
-    /// Clearance of each path point, m.
-    path_clearance: Vec<f64>,
-    los_index: usize,
+    /// The planned path being tracked.
+    track: TrackedPath,
+    /// Segment of `track` the boat is on.
+    segment: usize,
+    /// The vessel's speed schedule.
+    sched: SpeedSchedule,
+    /// The vessel's thrust capability.
+    cap: Capability,
     state: VesselState,
     /// Whole internal steps done.
     ticks: u64,
@@ -239,13 +266,20 @@ pub struct Simulation {
     clearance: f64,
     arrived: bool,
     collided: bool,
+    /// The safety layer is braking (until the boat has stopped, then it re-plans).
+    braking: bool,
+    safety_interventions: u64,
+    replans: u64,
+    /// Last exact clearance `(position, clearance)` of the contact check (1-Lipschitz bound).
+    contact_ref: ([f64; 2], f64),
     #[serde(skip)]
     allocator: AllocatorCache,
 }
 
 impl Simulation {
-    /// Starts a run at the scenario's start, at rest, heading along the flow (or
-    /// `initial_heading`). With LOS guidance the path is planned here; a planner stall is an error.
+    /// Starts a run at the scenario's start, at rest, heading along the flow there (the
+    /// planned path's first step; or `initial_heading`; open loop: towards the goal). The path is planned here for either
+    /// guidance; a plan that stalls is flown up to where it stalled, where the boat stops.
     pub fn new(config: SimConfig) -> Result<Self, Error> {
         config.validate()?;
         let mut planner = config.scenario.planner.clone();
@@ -258,23 +292,24 @@ impl Simulation {
         )?;
         let grids: Vec<LevelGrid> = config.fitting.grids(&config.vessel.thrusters)?;
         let n = grids.len();
+        // What the thrusters can do on their level grids (the braking the safety layer
+        // predicts must be one the fitted thrusts give).
+        let limits: Vec<(f64, f64)> = grids.iter().map(LevelGrid::range).collect();
+        let cap = Capability::with_limits(&config.vessel, &limits);
         let quantizer = OnlineQuantizer::new(grids, config.fitting.slot)?;
         let slot_ticks = config.slot_ticks()?;
-        let mut memo = FlowMemo::default();
-        let heading = match config.initial_heading {
-            Some(h) => h,
-            None => {
-                let v = flow.velocity(&Vec3::new(start.x, start.y, 0.0), &mut memo);
-                if v.x.hypot(v.y) > 1e-12 {
-                    v.y.atan2(v.x)
-                } else {
-                    let d = flow.goal() - start;
-                    d.y.atan2(d.x)
-                }
-            }
-        };
+        let cruise = config
+            .guidance
+            .speed
+            .unwrap_or(config.scenario.planner.speed);
+        let sched = SpeedSchedule::new(
+            &config.vessel,
+            cruise,
+            config.guidance.speed_gain,
+            &config.guidance.schedule,
+        );
         let state = VesselState {
-            eta: [start.x, start.y, heading],
+            eta: [start.x, start.y, 0.0],
             nu: [0.0; 3],
         };
         let mut sim = Self {
@@ -282,9 +317,10 @@ impl Simulation {
             flow,
             memo: FlowMemo::default(),
             memo_ahead: FlowMemo::default(),
-            path: Vec::new(),
-            path_clearance: Vec::new(),
-            los_index: 0,
+            track: TrackedPath::default(),
+            segment: 0,
+            sched,
+            cap,
             state,
             ticks: 0,
             partial: 0.0,
@@ -299,33 +335,77 @@ impl Simulation {
             clearance: 0.0,
             arrived: false,
             collided: false,
+            braking: false,
+            safety_interventions: 0,
+            replans: 0,
+            contact_ref: ([start.x, start.y], f64::NEG_INFINITY),
             allocator: AllocatorCache(None),
         };
-        if sim.config.guidance.law == GuidanceLaw::Los {
-            sim.replan()?;
+        let g = sim.goal();
+        let heading = match (sim.config.initial_heading, sim.config.open_loop) {
+            (Some(h), _) => h,
+            (None, Some(_)) => (g[1] - start.y).atan2(g[0] - start.x),
+            (None, None) => {
+                // Along the flow at the start: the planned path's first step.
+                let v = sim
+                    .flow
+                    .velocity(&Vec3::new(start.x, start.y, 0.0), &mut FlowMemo::default());
+                if v.x.hypot(v.y) > 1e-12 {
+                    v.y.atan2(v.x)
+                } else {
+                    (g[1] - start.y).atan2(g[0] - start.x)
+                }
+            }
+        };
+        if sim.config.open_loop.is_none() {
+            sim.plan_from_boat();
         }
+        sim.state.eta[2] = heading;
+        sim.replans = 0;
         sim.update_status();
         Ok(sim)
     }
 
-    /// Plans from the boat's position to the goal (LOS guidance).
-    fn replan(&mut self) -> Result<(), Error> {
+    /// Plans from the boat's position to the goal and tracks the result (a stalled plan up to
+    /// where it stalled). Counted in `replans`.
+    fn plan_from_boat(&mut self) {
         let p = Vec3::new(self.state.eta[0], self.state.eta[1], 0.0);
         let plan = crate::planner::plan(&self.flow, p);
-        if !plan.reached {
-            let why = plan.stall.map_or_else(
-                || "did not reach the goal".to_string(),
-                |s| format!("stalled at ({:.2}, {:.2}): {}", s.at.x, s.at.y, s.reason),
-            );
-            return Err(Error::Invalid {
-                what: "LOS guidance".into(),
-                message: format!("the planner {why}"),
-            });
+        let mut points: Vec<Vec3> = plan.points;
+        let goal = self.flow.goal();
+        if plan.reached && points.last().is_some_and(|q| (q - goal).norm() > 1e-9) {
+            points.push(goal);
         }
-        self.path_clearance = crate::metrics::point_clearances(&plan.points, self.flow.obstacles());
-        self.path = plan.points.iter().map(|q| [q.x, q.y]).collect();
-        self.los_index = 0;
-        Ok(())
+        let clearance = crate::metrics::point_clearances(&points, self.flow.obstacles());
+        self.track = TrackedPath::new(
+            points.iter().map(|q| [q.x, q.y]).collect(),
+            clearance,
+            plan.reached,
+            &self.sched,
+            &self.config.guidance,
+        );
+        self.segment = 0;
+        self.replans += 1;
+    }
+
+    /// Safety interventions so far.
+    pub fn safety_interventions(&self) -> u64 {
+        self.safety_interventions
+    }
+
+    /// Re-plans so far (the initial plan not counted).
+    pub fn replans(&self) -> u64 {
+        self.replans
+    }
+
+    /// The planned path being tracked, with its arc lengths, curvature and speed limits.
+    pub fn tracked_path(&self) -> &TrackedPath {
+        &self.track
+    }
+
+    /// The vessel's speed schedule (cruise speed, usable turn rate, design deceleration).
+    pub fn schedule(&self) -> &SpeedSchedule {
+        &self.sched
     }
 
     /// Simulated time, s.
@@ -343,9 +423,9 @@ impl Simulation {
         &self.flow
     }
 
-    /// The planned path the LOS guidance follows (empty with flow guidance).
+    /// The planned path the boat tracks (the latest re-plan; empty in open loop).
     pub fn planned_path(&self) -> &[[f64; 2]] {
-        &self.path
+        &self.track.points
     }
 
     /// The online quantiser (levels, running impulse errors, switch counts).
@@ -372,6 +452,8 @@ impl Simulation {
             distance_to_goal: (self.state.eta[0] - g[0]).hypot(self.state.eta[1] - g[1]),
             arrived: self.arrived,
             collided: self.collided,
+            safety_interventions: self.safety_interventions,
+            replans: self.replans,
         }
     }
 
@@ -400,8 +482,8 @@ impl Simulation {
             if g != self.goal() {
                 self.flow.set_goal(Vec3::new(g[0], g[1], 0.0))?;
                 self.arrived = false;
-                if self.config.guidance.law == GuidanceLaw::Los {
-                    self.replan()?;
+                if self.config.open_loop.is_none() && !self.collided {
+                    self.plan_from_boat();
                 }
             }
         }
@@ -431,9 +513,11 @@ impl Simulation {
             } else {
                 (left, false)
             };
-            if !external {
+            if !external && !self.collided {
                 let tau = self.body_force(inputs);
+                let before = self.state;
                 self.state = rk4_step(&self.config.vessel, &self.state, tau, inputs.current, piece);
+                self.check_contact(&before);
             }
             if completes {
                 self.ticks += 1;
@@ -462,126 +546,275 @@ impl Simulation {
     fn update_arrival(&mut self) {
         let g = self.goal();
         let d = (self.state.eta[0] - g[0]).hypot(self.state.eta[1] - g[1]);
-        if d <= self.config.scenario.planner.goal_tolerance {
+        if d <= self.config.scenario.planner.goal_tolerance && !self.collided {
             self.arrived = true;
         }
     }
 
     fn update_status(&mut self) {
-        self.clearance = self
-            .flow
-            .clearance(&Vec3::new(self.state.eta[0], self.state.eta[1], 0.0));
-        if self.clearance < 0.0 {
+        let p = [self.state.eta[0], self.state.eta[1]];
+        self.clearance = self.flow.clearance(&Vec3::new(p[0], p[1], 0.0));
+        self.contact_ref = (p, self.clearance);
+        if self.clearance < CONTACT && !self.collided {
+            // A measured state inside an obstacle (controller only), or the start.
             self.collided = true;
+            self.arrived = false;
         }
         self.update_arrival();
     }
 
-    /// The controller's decision for slot `k`: desired velocity, `T_d`, `τ*`, levels.
-    fn decide(&mut self, k: u64, inputs: &SimInputs, log: Option<&mut Vec<SlotRecord>>) {
-        let cfg = &self.config;
-        let g = self.goal();
+    /// Contact is terminal: after an internal step from `before`, if the boat has entered an
+    /// obstacle it is put back at the surface on the step's segment (bisection to 0.1 mm), at
+    /// rest, and `collided` latches; nothing moves it afterwards. The exact clearance is only
+    /// computed when the 1-Lipschitz bound from the last exact one cannot exclude contact.
+    fn check_contact(&mut self, before: &VesselState) {
+        let p = [self.state.eta[0], self.state.eta[1]];
+        let (q, c) = self.contact_ref;
+        if c - (p[0] - q[0]).hypot(p[1] - q[1]) > 1e-3 {
+            return;
+        }
+        let at = |t: f64| {
+            Vec3::new(
+                before.eta[0] + t * (p[0] - before.eta[0]),
+                before.eta[1] + t * (p[1] - before.eta[1]),
+                0.0,
+            )
+        };
+        let c = self.flow.clearance(&at(1.0));
+        self.contact_ref = (p, c);
+        if c >= CONTACT {
+            return;
+        }
+        let (mut lo, mut hi) = (0.0, 1.0);
+        if self.flow.clearance(&at(0.0)) < CONTACT {
+            hi = 0.0; // already inside (a start inside is rejected by the scenario's checks)
+        }
+        let len = (p[0] - before.eta[0]).hypot(p[1] - before.eta[1]);
+        while (hi - lo) * len > 1e-4 {
+            let mid = 0.5 * (lo + hi);
+            if self.flow.clearance(&at(mid)) >= 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let rest = at(lo);
+        self.state.eta[0] = rest.x;
+        self.state.eta[1] = rest.y;
+        self.state.nu = [0.0; 3];
+        self.collided = true;
+        self.arrived = false;
+        self.braking = false;
+        self.thrust.iter_mut().for_each(|t| *t = 0.0);
+        self.contact_ref = ([rest.x, rest.y], self.flow.clearance(&rest));
+    }
+
+    /// The guidance's desired force and over-ground velocity for this slot.
+    fn guide(&mut self, inputs: &SimInputs) -> ([f64; 3], [f64; 2]) {
+        let gg = &self.config.guidance;
+        let law = gg.law;
+        let (far_clearance, replan_deviation) = (gg.far_clearance, gg.replan_deviation);
         let pos = [self.state.eta[0], self.state.eta[1]];
-        let d = (pos[0] - g[0]).hypot(pos[1] - g[1]);
-        let cruise = cfg.guidance.speed.unwrap_or(cfg.scenario.planner.speed);
-        let base = if self.arrived {
-            0.0
-        } else {
-            cruise * guidance::arrival_ramp(d, cfg.guidance.arrival_radius)
-        };
-        let d0 = cfg.scenario.planner.d0;
-        let ds = cfg.guidance.preview;
-        let (vd, r_ff) = match cfg.guidance.law {
-            GuidanceLaw::Flow => {
-                let smp = self
-                    .flow
-                    .sample(&Vec3::new(pos[0], pos[1], 0.0), &mut self.memo);
-                let v = smp.velocity;
-                let n = v.x.hypot(v.y);
-                self.cross_track = 0.0;
-                let speed = base * guidance::clearance_factor(smp.clearance_bound, &cfg.guidance);
-                if n > 1e-12 {
-                    let chi = v.y.atan2(v.x);
-                    // Yaw-rate feed-forward r_d = U κ from the course change to a point `preview`
-                    // ahead; not inside the D0 band, where the field's direction is dominated by
-                    // the push out and says nothing about the streamline's curvature.
-                    let mut r_ff = 0.0;
-                    if ds > 0.0 && speed > 0.0 && smp.clearance_bound > d0 {
-                        let ahead =
-                            Vec3::new(pos[0] + ds * chi.cos(), pos[1] + ds * chi.sin(), 0.0);
-                        let sa = self.flow.sample(&ahead, &mut self.memo_ahead);
-                        if sa.clearance_bound > d0 {
-                            let u = self.state.nu[0].hypot(self.state.nu[1]);
-                            r_ff =
-                                crate::vessel::wrap_angle(sa.velocity.y.atan2(sa.velocity.x) - chi)
-                                    / ds
-                                    * u;
-                        }
-                    }
-                    ([speed * v.x / n, speed * v.y / n], r_ff)
-                } else {
-                    ([0.0; 2], 0.0)
-                }
+        let g = self.goal();
+        let d_goal = (pos[0] - g[0]).hypot(pos[1] - g[1]);
+        let u_now = safety::ground_speed(&self.state);
+        let cruise = self.sched.cruise;
+        if self.arrived || self.collided {
+            let out = guidance::desired_force(
+                &self.config.vessel,
+                gg,
+                &self.state,
+                [0.0; 2],
+                inputs.current,
+                0.0,
+            );
+            return (out.td, [0.0; 2]);
+        }
+        let la_window = 0.5 + u_now;
+        let mut proj = self.track.project(pos, &mut self.segment, la_window);
+        if let Some(pr) = proj {
+            let far = law == GuidanceLaw::Flow && self.clearance > far_clearance;
+            let limit = if far {
+                0.25 * replan_deviation
+            } else {
+                replan_deviation
+            };
+            if pr.cross_track.abs() > limit {
+                // Pushed off the path (or, in the flow's open water, drifted onto a neighbouring
+                // streamline): plan again from here rather than steer back across anything.
+                self.plan_from_boat();
+                proj = self.track.project(pos, &mut self.segment, la_window);
             }
-            GuidanceLaw::Los => {
-                let (v, e) = guidance::los_velocity(
-                    &self.path,
-                    &mut self.los_index,
-                    pos,
-                    cfg.guidance.lookahead,
-                    cruise,
-                    50,
-                );
-                self.cross_track = e;
-                let k = self.los_index;
-                let c = self.path_clearance
-                    [k.min(self.path_clearance.len())..(k + 30).min(self.path_clearance.len())]
-                    .iter()
-                    .copied()
-                    .fold(f64::INFINITY, f64::min);
-                let speed = base * guidance::clearance_factor(c, &cfg.guidance);
-                let chi = v[1].atan2(v[0]);
-                let mut r_ff = 0.0;
-                if ds > 0.0 && speed > 0.0 {
-                    let ahead = [pos[0] + ds * chi.cos(), pos[1] + ds * chi.sin()];
-                    let mut ka = k;
-                    let (va, _) = guidance::los_velocity(
-                        &self.path,
-                        &mut ka,
-                        ahead,
-                        cfg.guidance.lookahead,
-                        cruise,
-                        50,
-                    );
-                    let u = self.state.nu[0].hypot(self.state.nu[1]);
-                    r_ff = crate::vessel::wrap_angle(va[1].atan2(va[0]) - chi) / ds * u;
-                }
-                let f = speed / cruise;
-                ([f * v[0], f * v[1]], r_ff)
-            }
+        }
+        let gg = &self.config.guidance;
+        let Some(pr) = proj else {
+            // No path to follow (a plan of one point): straight at the goal, ramped down.
+            let sp = cruise * guidance::arrival_ramp(d_goal, gg.arrival_radius);
+            let n = d_goal.max(1e-9);
+            let vd = [sp * (g[0] - pos[0]) / n, sp * (g[1] - pos[1]) / n];
+            let out = guidance::desired_force(
+                &self.config.vessel,
+                gg,
+                &self.state,
+                vd,
+                inputs.current,
+                0.0,
+            );
+            return (out.td, vd);
         };
-        let r_ff = r_ff.clamp(-0.5, 0.5);
-        let out = guidance::desired_force(
-            &cfg.vessel,
-            &cfg.guidance,
+        self.cross_track = pr.cross_track;
+        let (u_sched, kappa, clear) =
+            self.track
+                .schedule(&self.sched, pr.segment, pr.s, u_now, gg.lookahead);
+        // Lookahead Δ = T_Δ U, T_Δ at least 4/ω so that the cross-track loop (ė ≈ -U e/Δ) stays
+        // well slower than the heading loop; shrunk with the curvature ahead (no more than half
+        // the turn radius) and the clearance ahead (no more than twice it); where it shrinks the
+        // speed follows, U ≤ ω Δ / 4.
+        let om = guidance::heading_omega(&self.config.vessel, gg);
+        let t_la = gg.lookahead_time.max(4.0 / om);
+        let la = (t_la * u_sched.max(0.3 * cruise))
+            .clamp(gg.min_lookahead, gg.lookahead)
+            .min((0.5 / kappa.max(1e-9)).max(gg.min_lookahead))
+            .min((2.0 * clear).max(gg.min_lookahead));
+        let mut speed = u_sched.min(0.25 * om * la);
+        if self.track.reaches_goal {
+            speed = speed.min(cruise * guidance::arrival_ramp(d_goal, gg.arrival_radius).max(0.15));
+        }
+        let mut course = pr.course - (pr.cross_track / la).atan();
+        if gg.law == GuidanceLaw::Flow
+            && self.clearance > gg.far_clearance
+            && clear > gg.far_clearance
+        {
+            // Open water: the artificial fluid's own direction at the boat (eq 43).
+            let v = self
+                .flow
+                .sample(&Vec3::new(pos[0], pos[1], 0.0), &mut self.memo)
+                .velocity;
+            if v.x.hypot(v.y) > 1e-9 {
+                course = v.y.atan2(v.x);
+            }
+        }
+        // Yaw-rate feed-forward r_d = U κ at `preview` m ahead of the boat's projection.
+        let mut j = pr.segment;
+        while j + 1 < self.track.points.len() && self.track.s[j] < pr.s + gg.preview {
+            j += 1;
+        }
+        let r_ff = (u_now * self.track.curvature[j]).clamp(-0.5, 0.5);
+        let gg = &self.config.guidance;
+        let out = guidance::track_force(
+            &self.config.vessel,
+            gg,
             &self.state,
-            vd,
+            course,
+            speed,
             inputs.current,
             r_ff,
         );
+        (out.td, [speed * course.cos(), speed * course.sin()])
+    }
+
+    /// Whether the predicted stop under the generalized force `tau` enters the safety band
+    /// (see [`crate::safety`]): below `band` from an obstacle, or for a boat already inside the
+    /// band, closer than it is now.
+    fn stop_enters_band(&self, tau: [f64; 3], current: [f64; 2]) -> bool {
+        let cfg = &self.config;
+        let band = cfg.safety.band_fraction * cfg.scenario.planner.d0;
+        let c0 = self.clearance;
+        let need = if c0 > band { band } else { c0 - 1e-3 };
+        let mut r = ([self.state.eta[0], self.state.eta[1]], c0);
+        let mut enters = false;
+        safety::predict_stop(
+            &cfg.vessel,
+            &self.cap,
+            &cfg.safety,
+            &self.state,
+            tau,
+            current,
+            cfg.fitting.slot,
+            |q| {
+                if r.1 - (q[0] - r.0[0]).hypot(q[1] - r.0[1]) > need {
+                    return true;
+                }
+                let c = self.flow.clearance(&Vec3::new(q[0], q[1], 0.0));
+                r = (q, c);
+                if c < need {
+                    enters = true;
+                    return false;
+                }
+                true
+            },
+        );
+        enters
+    }
+
+    fn allocate(&mut self, td: [f64; 3]) -> Vec<f64> {
         if self.allocator.0.is_none() {
             // The configuration was validated, so building the allocator cannot fail; if it
             // did, zero thrust is the safe answer.
-            self.allocator.0 = Allocator::new(&cfg.vessel.thrusters, cfg.allocation_epsilon).ok();
+            self.allocator.0 = Allocator::new(
+                &self.config.vessel.thrusters,
+                self.config.allocation_epsilon,
+            )
+            .ok();
         }
-        let cont = match self.allocator.0.as_mut() {
-            Some(a) => a.allocate(out.td).thrust,
+        match self.allocator.0.as_mut() {
+            Some(a) => a.allocate(td).thrust,
             None => vec![0.0; self.thrust.len()],
+        }
+    }
+
+    /// The controller's decision for slot `k`: guidance (or the open-loop force), allocation,
+    /// the safety layer's check of the predicted stop (braking instead, and re-planning once
+    /// stopped), then the quantiser.
+    fn decide(&mut self, k: u64, inputs: &SimInputs, log: Option<&mut Vec<SlotRecord>>) {
+        let (mut td, mut vd) = match self.config.open_loop {
+            Some(td) if !self.collided => (td, [0.0; 2]),
+            _ => self.guide(inputs),
         };
+        let mut cont = self.allocate(td);
+        let safety_on = self.config.safety.enabled && !self.collided;
+        if safety_on && !self.braking && !self.arrived {
+            // The commanded force and the known external force (held over the prediction).
+            let f = self.config.vessel.thrusters.generalized_force(&cont);
+            let d = inputs.disturbance;
+            let tau = [f[0] + d[0], f[1] + d[1], f[2] + d[2]];
+            if self.stop_enters_band(tau, inputs.current) {
+                self.braking = true;
+                self.safety_interventions += 1;
+            }
+        }
+        if self.braking {
+            let slot = self.config.fitting.slot;
+            let st = &self.state;
+            let (sn, cs) = st.eta[2].sin_cos();
+            let c = inputs.current;
+            let rel =
+                (st.nu[0] - (cs * c[0] + sn * c[1])).hypot(st.nu[1] - (-sn * c[0] + cs * c[1]));
+            let stopped = rel < self.config.safety.stop_speed && st.nu[2].abs() < 0.05;
+            if stopped && self.config.open_loop.is_none() {
+                // Stopped: plan again from here and go on (the next slot checks the new command).
+                self.braking = false;
+                self.plan_from_boat();
+                (td, vd) = self.guide(inputs);
+                cont = self.allocate(td);
+            } else {
+                td = safety::brake_force(&self.config.vessel, &self.cap, &self.state, c, slot);
+                vd = [0.0; 2];
+                cont = self.allocate(td);
+            }
+        }
+        if self.collided && self.config.control == ControlMode::Boat {
+            td = [0.0; 3];
+            vd = [0.0; 2];
+            cont = vec![0.0; cont.len()];
+        }
         self.quantizer.step(&cont);
         self.thrust = self.quantizer.forces();
+        if self.collided && self.config.control == ControlMode::Boat {
+            self.thrust.iter_mut().for_each(|t| *t = 0.0);
+        }
         self.thrust_cont = cont;
-        self.td = out.td;
+        self.td = td;
         self.vd = vd;
         self.decided = Some(k);
         if let Some(log) = log {
@@ -590,7 +823,7 @@ impl Simulation {
                 time: k as f64 * self.config.fitting.slot,
                 state: self.state,
                 vd,
-                td: out.td,
+                td,
                 thrust_cont: self.thrust_cont.clone(),
                 levels: self.quantizer.levels().to_vec(),
                 thrust: self.thrust.clone(),
@@ -789,6 +1022,82 @@ mod tests {
 }
 
 #[cfg(test)]
+mod safety_layer {
+    use super::*;
+
+    /// Full thrust straight at a sphere of radius 3 m whose surface is 12 m ahead.
+    fn ram(vessel: VesselParams, safety: bool) -> (Simulation, f64) {
+        let sc = Scenario::from_toml_str(
+            "start = [0.0, 0.0, 0.0]\ngoal = [30.0, 0.0, 0.0]\n[[obstacles]]\nshape = \"sphere\"\ncenter = [15.0, 0.0, 0.0]\naxes = [3.0, 3.0, 3.0]\nexponents = [1.0, 1.0, 1.0]\n",
+            "<inline>",
+        )
+        .unwrap();
+        let full = Capability::of(&vessel).max_surge;
+        let mut cfg = SimConfig::new(sc, vessel).unwrap();
+        cfg.open_loop = Some([full, 0.0, 0.0]);
+        cfg.safety.enabled = safety;
+        let dt = cfg.dt;
+        let mut sim = Simulation::new(cfg).unwrap();
+        let mut min_c = f64::INFINITY;
+        let mut n = 0;
+        while sim.time() < 120.0 {
+            let o = sim.step(dt, &SimInputs::default()).unwrap();
+            min_c = min_c.min(o.clearance);
+            if o.safety_interventions != n {
+                n = o.safety_interventions;
+                eprintln!("intervention at t {:.2}: {:?}", sim.time(), o.state);
+            }
+        }
+        (sim, min_c)
+    }
+
+    #[test]
+    fn the_layer_stops_a_boat_driven_at_an_obstacle_outside_the_band() {
+        for v in [VesselParams::otter(), VesselParams::cybership2()] {
+            let name = v.name.clone();
+            let (sim, min_c) = ram(v, true);
+            let o = sim.outputs();
+            eprintln!(
+                "{name}: at rest {:?}, clearance {:.3} m (least {min_c:.3}), interventions {}",
+                o.state.eta, o.clearance, o.safety_interventions
+            );
+            assert!(!o.collided, "{name}: {o:?}");
+            assert!(min_c >= 0.25, "{name}: entered the D0/2 band: {min_c}");
+            assert!(o.safety_interventions >= 1);
+            assert!(
+                safety::ground_speed(&o.state) < 0.05,
+                "{name}: still moving {o:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn without_the_layer_contact_is_terminal_at_the_surface() {
+        let (mut sim, _) = ram(VesselParams::otter(), false);
+        let o = sim.outputs();
+        assert!(o.collided && !o.arrived, "{o:?}");
+        assert_eq!(o.safety_interventions, 0);
+        // At rest on the surface (x = 12 m), not beyond it.
+        assert!(o.clearance.abs() < 1e-3, "clearance {}", o.clearance);
+        assert!((o.state.eta[0] - 12.0).abs() < 1e-3, "{:?}", o.state.eta);
+        assert_eq!(o.state.nu, [0.0; 3]);
+        // Nothing moves it afterwards, not even a current or a push.
+        let later = sim
+            .step(
+                5.0,
+                &SimInputs {
+                    current: [0.3, 0.0],
+                    disturbance: [100.0, 0.0, 0.0],
+                    ..SimInputs::default()
+                },
+            )
+            .unwrap();
+        assert_eq!(later.state.eta, o.state.eta);
+        assert!(later.collided && !later.arrived);
+    }
+}
+
+#[cfg(test)]
 mod paper_scene {
     use super::*;
 
@@ -808,40 +1117,83 @@ mod paper_scene {
         ),
     ];
 
+    /// Flies `sc` with step `dt` (every integration step is an output) and returns the outputs
+    /// and the flown clearance: the least lower bound over every step's segment
+    /// (`(c_a + c_b - |ab|)/2`, the clearance being 1-Lipschitz), counted from when the track
+    /// first has `D0` of clearance (the start (0, 10) lies on obstacle 7's surface).
+    pub(crate) fn fly(cfg: SimConfig, inputs: &dyn Fn(f64) -> SimInputs) -> (SimOutputs, f64, f64) {
+        let d0 = cfg.scenario.planner.d0;
+        let (dt, limit) = (cfg.dt, cfg.time_limit);
+        let mut sim = Simulation::new(cfg).unwrap();
+        let mut o = sim.outputs();
+        let mut prev = (o.state.eta, o.clearance);
+        let mut left = o.clearance >= d0;
+        let mut worst = f64::INFINITY;
+        while sim.time() < limit && !o.arrived && !o.collided {
+            o = sim.step(dt, &inputs(sim.time())).unwrap();
+            let l = (o.state.eta[0] - prev.0[0]).hypot(o.state.eta[1] - prev.0[1]);
+            if left {
+                worst = worst.min(0.5 * (o.clearance + prev.1 - l)).min(o.clearance);
+            }
+            left |= o.clearance >= d0;
+            prev = (o.state.eta, o.clearance);
+        }
+        (o, worst, sim.time())
+    }
+
     #[test]
-    fn otter_reaches_the_goal_from_all_four_starts() {
+    fn otter_keeps_d0_from_all_four_starts() {
         for law in [GuidanceLaw::Flow, GuidanceLaw::Los] {
             for (name, text) in SCENES {
                 let sc = Scenario::from_toml_str(text, name).unwrap();
+                let d0 = sc.planner.d0;
                 let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
                 cfg.guidance.law = law;
-                let limit = cfg.time_limit;
-                let mut sim = Simulation::new(cfg).unwrap();
-                let mut min_c = f64::INFINITY;
-                let mut min_late = f64::INFINITY;
-                let mut o = sim.outputs();
-                while sim.time() < limit {
-                    o = sim.step(0.1, &SimInputs::default()).unwrap();
-                    min_c = min_c.min(o.clearance);
-                    if sim.time() > 3.0 {
-                        min_late = min_late.min(o.clearance);
-                    }
-                    if o.arrived {
-                        break;
-                    }
-                }
-                let sw: u64 = sim.quantizer().switch_counts().iter().sum();
-                assert!(
-                    o.arrived,
-                    "{law:?} from {name}: not arrived after {:.1} s: {o:?}",
-                    sim.time()
+                let (o, worst, t) = fly(cfg, &|_| SimInputs::default());
+                eprintln!(
+                    "{law:?} {name}: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
+                    o.arrived, o.safety_interventions, o.replans
                 );
+                assert!(o.arrived && !o.collided, "{law:?} from {name}: {o:?}");
                 assert!(
-                    !o.collided && min_c >= 0.0,
-                    "{law:?} from {name}: min clearance {min_c}"
+                    worst >= d0 - 0.05,
+                    "{law:?} from {name}: flown clearance {worst} < D0 - 0.05"
                 );
-                eprintln!("{law:?} {name}: arrived {} t {:.1} s, min clearance {:.3} m (after 3 s {:.3}), switches {sw}, final {:?}", o.arrived, sim.time(), min_c, min_late, o.state.eta);
             }
+        }
+    }
+
+    #[test]
+    fn a_cross_current_and_a_push_are_flown_without_contact() {
+        // 0.3 m/s across the path (towards the south-east, the path runs north-east) and a 2 s
+        // push of 150 N to starboard in the open water at t = 31 s: no contact, D0 kept, and
+        // the boat re-plans from where it was pushed to.
+        for law in [GuidanceLaw::Flow, GuidanceLaw::Los] {
+            let sc = Scenario::from_toml_str(SCENES[0].1, "paper").unwrap();
+            let d0 = sc.planner.d0;
+            let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
+            cfg.guidance.law = law;
+            cfg.time_limit *= 2.0;
+            let c = 0.3 * std::f64::consts::FRAC_1_SQRT_2;
+            let (o, worst, t) = fly(cfg, &|t| SimInputs {
+                current: [c, -c],
+                disturbance: if (31.0..33.0).contains(&t) {
+                    [0.0, 150.0, 0.0]
+                } else {
+                    [0.0; 3]
+                },
+                ..SimInputs::default()
+            });
+            eprintln!(
+                "{law:?}: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
+                o.arrived, o.safety_interventions, o.replans
+            );
+            assert!(o.arrived && !o.collided, "{law:?}: {o:?}");
+            assert!(worst >= d0 - 0.05, "{law:?}: flown clearance {worst}");
+            assert!(
+                o.replans >= 1,
+                "{law:?}: the push was not re-planned: {o:?}"
+            );
         }
     }
 }

@@ -599,7 +599,7 @@ impl Instance {
                 .levels
                 .or_else(|| d.base.as_ref().map(|b| model::base_levels(&b.config)))
                 .or_else(|| start_value(Var::Levels).map(|x| x as i32)),
-            _ => None,
+            _ => model::output_integer(self.outputs.as_ref()?, v.var),
         }
     }
 

@@ -416,6 +416,16 @@ pub fn output_real(out: &SimOutputs, var: Var) -> Option<f64> {
     })
 }
 
+/// The value of an Integer output (counts saturate at `i32::MAX`).
+pub fn output_integer(out: &SimOutputs, var: Var) -> Option<i32> {
+    let n = match var {
+        Var::SafetyInterventions => out.safety_interventions,
+        Var::Replans => out.replans,
+        _ => return None,
+    };
+    Some(i32::try_from(n).unwrap_or(i32::MAX))
+}
+
 /// The value of a Boolean output.
 pub fn output_bool(out: &SimOutputs, var: Var) -> Option<bool> {
     match var {

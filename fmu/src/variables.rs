@@ -149,6 +149,8 @@ pub enum Var {
     DistanceToGoal,
     Arrived,
     Collided,
+    SafetyInterventions,
+    Replans,
 }
 
 /// One row of the table: what modelDescription.xml says about a variable.
@@ -243,6 +245,20 @@ const fn flag(var: Var, name: &'static str, vr: u32) -> Variable {
     }
 }
 
+const fn counter(var: Var, name: &'static str, vr: u32) -> Variable {
+    Variable {
+        var,
+        name,
+        vr,
+        ty: VarType::Integer,
+        causality: Causality::Output,
+        variability: Variability::Discrete,
+        initial: Some(Initial::Calculated),
+        start: None,
+        unit: None,
+    }
+}
+
 use VarType::{Integer, Real, String as Str};
 
 /// All variables, in the order of modelDescription.xml (value references ascending).
@@ -304,6 +320,8 @@ pub const VARIABLES: &[Variable] = &[
     output(Var::DistanceToGoal, "distance_to_goal", 118, "m"),
     flag(Var::Arrived, "arrived", 119),
     flag(Var::Collided, "collided", 120),
+    counter(Var::SafetyInterventions, "safety_interventions", 121),
+    counter(Var::Replans, "replans", 122),
 ];
 
 /// The number of thrusters the FMU exposes (`thrust_1..3`, `thrust_cont_1..3`).

@@ -122,6 +122,66 @@ def test_paper_scene_arrives_without_entering_an_obstacle(paper_run):
     assert np.all(np.isfinite(r["x"])) and np.all(np.isfinite(r["psi"]))
 
 
+STARTS = [
+    "paper-table2.toml",
+    "paper-start-12-0.toml",
+    "paper-start-0-10.toml",
+    "paper-start-36-m2.toml",
+]
+
+
+def flown_clearance(x, y, c, d0):
+    """The least lower bound of the clearance over every step's segment ((c_a + c_b - |ab|)/2,
+    the clearance being 1-Lipschitz), from the first sample with D0 of clearance on (the start
+    (0, 10) lies on an obstacle's surface)."""
+    left = np.argmax(c >= d0)
+    seg = 0.5 * (c[1:] + c[:-1] - np.hypot(np.diff(x), np.diff(y)))
+    return float(min(c[left:].min(), seg[left:].min()))
+
+
+@pytest.mark.parametrize("scene", STARTS)
+def test_paper_scene_keeps_d0_from_every_start(scene):
+    """Output at every internal step (dt = 0.02 s): the flown track keeps D0 - 0.05 m."""
+    r = simulate_fmu(
+        str(FMU),
+        fmi_type="CoSimulation",
+        stop_time=160,
+        output_interval=0.02,
+        start_values={"scenario": str(ROOT / "scenarios" / scene)},
+        output=["x", "y", "clearance", "arrived", "collided", "safety_interventions"],
+    )
+    assert r["arrived"][-1], f"{scene}: not arrived"
+    assert not r["collided"].any(), f"{scene}: touched an obstacle"
+    worst = flown_clearance(r["x"], r["y"], r["clearance"], 0.5)
+    assert worst >= 0.5 - 0.05, f"{scene}: flown clearance {worst} m < D0 - 0.05"
+
+
+def test_cross_current_and_a_push_no_contact_and_a_replan(md, unzipped, vrs):
+    """0.3 m/s across the path and a 2 s push of 150 N to starboard in open water."""
+    fmu = slave(md, unzipped, "current")
+    start(fmu, vrs)
+    c = 0.3 / math.sqrt(2.0)
+    fmu.setReal([vrs["current_x"], vrs["current_y"]], [c, -c])
+    h, t = 0.02, 0.0
+    xs, ys, cs = [], [], []
+    while t < 200.0 and not fmu.getBoolean([vrs["arrived"]])[0]:
+        push = 150.0 if 31.0 <= t < 33.0 else 0.0
+        fmu.setReal([vrs["disturbance_Y"]], [push])
+        fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        t += h
+        x, y, cl = fmu.getReal([vrs["x"], vrs["y"], vrs["clearance"]])
+        xs.append(x)
+        ys.append(y)
+        cs.append(cl)
+    assert fmu.getBoolean([vrs["arrived"]]) == [True], f"not arrived after {t:.1f} s"
+    assert fmu.getBoolean([vrs["collided"]]) == [False]
+    worst = flown_clearance(np.array(xs), np.array(ys), np.array(cs), 0.5)
+    assert worst >= 0.45, f"flown clearance {worst} m"
+    assert fmu.getInteger([vrs["replans"]])[0] >= 1, "the push was not re-planned"
+    fmu.terminate()
+    fmu.freeInstance()
+
+
 def test_paper_scene_matches_rescue_simulate(paper_run, cli_run):
     r = paper_run
     by_time = {round(t / H): k for k, t in enumerate(r["time"])}

@@ -67,6 +67,28 @@ pub struct Args {
     /// Output directory, replaced as a whole when the run completes.
     #[arg(long, default_value = "out/simulate")]
     pub out: PathBuf,
+    /// Test only: switch the safety layer off (shows what it prevents).
+    #[arg(long, hide = true)]
+    pub no_safety: bool,
+    /// Test only: fly a constant desired force `X,Y,N` (N, N, N·m) instead of the guidance,
+    /// starting towards the goal (drives the boat at whatever lies in between).
+    #[arg(long, hide = true, value_parser = parse_force)]
+    pub open_loop: Option<Force>,
+}
+
+/// A generalized force `[X N, Y N, N N·m]` from `X,Y,N`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Force(pub [f64; 3]);
+
+fn parse_force(s: &str) -> Result<Force, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("{x:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, n] if v.iter().all(|f| f.is_finite()) => Ok(Force([x, y, n])),
+        _ => Err(format!("expected three finite numbers X,Y,N, got {s:?}")),
+    }
 }
 
 fn parse_law(s: &str) -> Result<GuidanceLaw, String> {
@@ -112,6 +134,8 @@ struct Run {
     planned: Vec<Vec3>,
     reached: bool,
     collided: bool,
+    safety_interventions: u64,
+    replans: u64,
     end_time: f64,
     switch_counts: Vec<u64>,
     grids: Vec<LevelGrid>,
@@ -136,6 +160,8 @@ fn configure(args: &Args) -> Result<SimConfig, String> {
     if let Some(t) = args.time_limit {
         cfg.time_limit = t;
     }
+    cfg.safety.enabled = !args.no_safety;
+    cfg.open_loop = args.open_loop.map(|f| f.0);
     cfg.validate().map_err(|e| e.to_string())?;
     if !(args.dt.is_finite() && args.dt > 0.0) {
         return Err(format!(
@@ -169,7 +195,8 @@ fn simulate(cfg: SimConfig, h: f64) -> Result<Run, String> {
     let inputs = SimInputs::default();
     let mut o = o;
     let mut k: u64 = 0;
-    while !o.arrived && sim.time() < cfg.time_limit - 1e-9 {
+    // Contact is terminal: the boat rests where it touched, the run ends there.
+    while !o.arrived && !o.collided && sim.time() < cfg.time_limit - 1e-9 {
         o = sim
             .step_logged(h, &inputs, Some(&mut slots))
             .map_err(|e| e.to_string())?;
@@ -187,8 +214,10 @@ fn simulate(cfg: SimConfig, h: f64) -> Result<Run, String> {
         rows,
         slots,
         planned,
-        reached: o.arrived,
+        reached: o.arrived && !o.collided,
         collided: o.collided,
+        safety_interventions: o.safety_interventions,
+        replans: o.replans,
         end_time: sim.time(),
         switch_counts: sim.quantizer().switch_counts().to_vec(),
         grids: sim.quantizer().grids().to_vec(),
@@ -199,6 +228,8 @@ fn simulate(cfg: SimConfig, h: f64) -> Result<Run, String> {
 struct Summary {
     reached: bool,
     collided: bool,
+    safety_interventions: u64,
+    replans: u64,
     time_s: f64,
     min_clearance: f64,
     max_cross_track: f64,
@@ -403,6 +434,8 @@ fn write_run(out: &OutputDir, run: &Run) -> Result<Summary, String> {
     let summary = Summary {
         reached: run.reached,
         collided: run.collided,
+        safety_interventions: run.safety_interventions,
+        replans: run.replans,
         time_s: run.end_time,
         min_clearance: run
             .rows
@@ -591,7 +624,7 @@ pub fn run(args: Args) -> ExitCode {
     match result {
         Ok((s, dir)) => {
             println!(
-                "{}: {} in {:.1} s ({:?} guidance, {}), min clearance {:.3} m, max cross-track {:.3} m, {} switches, max arc impulse error {:.3} N·s, energy {:.0} N·s",
+                "{}: {} in {:.1} s ({:?} guidance, {}), min clearance {:.3} m, max cross-track {:.3} m, {} safety interventions, {} re-plans, {} switches, max arc impulse error {:.3} N·s, energy {:.0} N·s",
                 args.scenario.display(),
                 if s.reached { "reached" } else { "NOT reached" },
                 s.time_s,
@@ -599,13 +632,15 @@ pub fn run(args: Args) -> ExitCode {
                 s.vessel,
                 s.min_clearance,
                 s.max_cross_track,
+                s.safety_interventions,
+                s.replans,
                 s.switches,
                 s.max_impulse_error,
                 s.energy
             );
             if s.collided {
                 println!(
-                    "the track entered an obstacle (clearance {:.3} m)",
+                    "the boat touched an obstacle and rests there (clearance {:.3} m): not reached",
                     s.min_clearance
                 );
             }
@@ -650,6 +685,8 @@ mod tests {
             gamma: None,
             time_limit: None,
             out,
+            no_safety: false,
+            open_loop: None,
         }
     }
 
@@ -705,6 +742,56 @@ mod tests {
         assert!(header.starts_with(
             "t,Td_X,Td_Y,Td_N,tau_cont_centre,tau_cont_port,tau_cont_starboard,tau_fit_centre"
         ));
+    }
+
+    #[test]
+    fn contact_is_terminal_and_the_safety_layer_prevents_it() {
+        let tmp = tempfile::tempdir().unwrap();
+        write(
+            tmp.path(),
+            "boats/otter.toml",
+            rescue_core::vessel::OTTER_TOML,
+        );
+        let sc = write(tmp.path(), "rock.toml", SCENE);
+        let summary = |out: &Path| -> serde_json::Value {
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap()
+        };
+        let last_row = |out: &Path| -> Vec<f64> {
+            let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+            let line = csv.lines().last().unwrap().to_string();
+            line.split(',').map(|x| x.parse().unwrap()).collect()
+        };
+        // Full thrust at the rock (surface 7 m ahead) with the layer off: contact, exit 1, the
+        // boat at rest on the surface.
+        let out = tmp.path().join("off");
+        let mut a = args(sc.clone(), out.clone());
+        a.no_safety = true;
+        a.open_loop = Some(parse_force("359.1,0,0").unwrap());
+        a.time_limit = Some(30.0);
+        assert_eq!(run(a), ExitCode::from(1));
+        let s = summary(&out);
+        assert_eq!(s["collided"], true);
+        assert_eq!(s["reached"], false);
+        let r = last_row(&out);
+        assert!(
+            r[7].abs() < 1e-3,
+            "rests at the surface: clearance {}",
+            r[7]
+        );
+        assert!((r[1] - 7.0).abs() < 1e-2 && r[4] == 0.0, "{r:?}");
+        assert!(s["min_clearance"].as_f64().unwrap() > -1e-3);
+        // The same with the layer on: it brakes outside the D0/2 band and counts it.
+        let out = tmp.path().join("on");
+        let mut a = args(sc, out.clone());
+        a.open_loop = Some(parse_force("359.1,0,0").unwrap());
+        a.time_limit = Some(30.0);
+        assert_eq!(run(a), ExitCode::from(1), "not reached: it stopped");
+        let s = summary(&out);
+        assert_eq!(s["collided"], false);
+        assert!(s["safety_interventions"].as_u64().unwrap() >= 1);
+        assert!(s["min_clearance"].as_f64().unwrap() >= 0.25, "{s}");
+        assert!(parse_force("1,2").is_err() && parse_force("1,x,3").is_err());
     }
 
     #[test]
