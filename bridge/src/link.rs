@@ -21,6 +21,20 @@
 //! to decode (unknown message id, an enum value out of range) or a datagram with no valid frame
 //! in it is counted in [`LinkCounts::bad`] and skipped; CRC-invalid bytes inside a TCP stream are
 //! skipped by the framer. The receive tasks end only when the link is dropped.
+//!
+//! A frame of a known message that the dialect refuses (an enum value it does not know, such as
+//! COMMAND_LONG command 12345) is not lost: it arrives as an [`Unparsed`] [`frame::RawMessage`]
+//! on the channel of [`Link::take_unparsed`], so a vehicle can still answer it and a router can
+//! still forward it ([`Link::send_raw`]).
+//!
+//! **Signing** ([`LinkOptions::signing`], MAVLink 2 message signing, see [`signing`]): every
+//! frame sent is signed with the link's id ([`LinkOptions::link_id`]); unsigned frames (except
+//! RADIO_STATUS), frames with a wrong signature, replays and stale streams are dropped and
+//! counted ([`LinkCounts::unsigned`], [`LinkCounts::bad_signature`], [`LinkCounts::replayed`]).
+//! Without a key nothing is checked and nothing is signed.
+
+pub mod frame;
+pub mod signing;
 
 use std::collections::HashMap;
 use std::io;
@@ -30,7 +44,7 @@ use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use mavlink::{MavHeader, MavlinkVersion};
+use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkVersion, Message as _};
 use tokio::io::AsyncWriteExt;
 use tokio::net::{TcpListener, TcpStream, UdpSocket};
 use tokio::sync::mpsc;
@@ -136,6 +150,30 @@ impl FromStr for Address {
     }
 }
 
+/// How a link signs and checks frames.
+#[derive(Debug, Clone, Default)]
+pub struct LinkOptions {
+    /// Sign every frame sent and accept only correctly signed frames (RADIO_STATUS excepted).
+    pub signing: Option<signing::SigningKey>,
+    /// The link id written into signed frames (one per link of a program: 0, 1, ...).
+    pub link_id: u8,
+}
+
+/// A frame of a known message whose payload the dialect refuses (see the module doc).
+#[derive(Debug, Clone)]
+pub struct Unparsed {
+    /// The socket address of the sender.
+    pub peer: SocketAddr,
+    /// The MAVLink header.
+    pub header: MavHeader,
+    /// The message id and payload.
+    pub raw: frame::RawMessage,
+}
+
+/// Capacity of the unparsed-frame channel; frames beyond it (or before anyone took it) are
+/// counted as bad.
+pub const UNPARSED_CAPACITY: usize = 256;
+
 /// One decoded message and who sent it.
 #[derive(Debug, Clone)]
 pub struct Incoming {
@@ -162,6 +200,14 @@ pub struct LinkCounts {
     pub sent: u64,
     /// Send failures (once per peer).
     pub send_errors: u64,
+    /// Frames dropped on a signed link because they were not signed.
+    pub unsigned: u64,
+    /// Frames dropped on a signed link because their signature was wrong.
+    pub bad_signature: u64,
+    /// Frames dropped on a signed link as replays (or stale new streams).
+    pub replayed: u64,
+    /// Frames kept raw because the dialect refused a value in them.
+    pub unparsed: u64,
 }
 
 #[derive(Debug, Default)]
@@ -171,6 +217,10 @@ struct Stats {
     dropped: AtomicU64,
     sent: AtomicU64,
     send_errors: AtomicU64,
+    unsigned: AtomicU64,
+    bad_signature: AtomicU64,
+    replayed: AtomicU64,
+    unparsed: AtomicU64,
 }
 
 impl Stats {
@@ -203,6 +253,17 @@ struct Inner {
     sequence: AtomicU8,
     outbound: Outbound,
     tasks: Mutex<Vec<JoinHandle<()>>>,
+    signer: Option<Mutex<signing::Signer>>,
+    unparsed: Mutex<Option<mpsc::Receiver<Unparsed>>>,
+}
+
+/// What a receive task needs: where to deliver, what to count, how to check signatures.
+#[derive(Debug, Clone)]
+struct Rx {
+    tx: mpsc::Sender<Incoming>,
+    unparsed: mpsc::Sender<Unparsed>,
+    stats: Arc<Stats>,
+    verifier: Option<Arc<Mutex<signing::Verifier>>>,
 }
 
 impl Drop for Inner {
@@ -233,12 +294,30 @@ impl Link {
     pub async fn open_address(
         address: Address,
     ) -> Result<(Link, mpsc::Receiver<Incoming>), LinkError> {
+        Self::open_with(address, LinkOptions::default()).await
+    }
+
+    /// Opens a link to `address` with signing options.
+    pub async fn open_with(
+        address: Address,
+        options: LinkOptions,
+    ) -> Result<(Link, mpsc::Receiver<Incoming>), LinkError> {
         let io_err = |source| LinkError::Io {
             address: address.to_string(),
             source,
         };
         let (tx, rx) = mpsc::channel(INCOMING_CAPACITY);
+        let (unparsed_tx, unparsed_rx) = mpsc::channel(UNPARSED_CAPACITY);
         let stats = Arc::new(Stats::default());
+        let tx = Rx {
+            tx,
+            unparsed: unparsed_tx,
+            stats: stats.clone(),
+            verifier: options
+                .signing
+                .clone()
+                .map(|k| Arc::new(Mutex::new(signing::Verifier::new(k)))),
+        };
         let mut tasks = Vec::new();
         let (local, outbound) = match address {
             Address::UdpIn(addr) | Address::UdpOut(addr) => {
@@ -255,7 +334,6 @@ impl Link {
                     peers.clone(),
                     fixed.is_none(),
                     tx,
-                    stats.clone(),
                 )));
                 (
                     local,
@@ -270,22 +348,12 @@ impl Link {
                 let listener = TcpListener::bind(addr).await.map_err(io_err)?;
                 let local = listener.local_addr().map_err(io_err)?;
                 let clients: TcpClients = Arc::new(Mutex::new(HashMap::new()));
-                tasks.push(tokio::spawn(tcp_accept_loop(
-                    listener,
-                    clients.clone(),
-                    tx,
-                    stats.clone(),
-                )));
+                tasks.push(tokio::spawn(tcp_accept_loop(listener, clients.clone(), tx)));
                 (local, Outbound::Tcp { clients })
             }
             Address::TcpOut(addr) => {
                 let clients: TcpClients = Arc::new(Mutex::new(HashMap::new()));
-                tasks.push(tokio::spawn(tcp_connect_loop(
-                    addr,
-                    clients.clone(),
-                    tx,
-                    stats.clone(),
-                )));
+                tasks.push(tokio::spawn(tcp_connect_loop(addr, clients.clone(), tx)));
                 (addr, Outbound::Tcp { clients })
             }
         };
@@ -296,6 +364,10 @@ impl Link {
             sequence: AtomicU8::new(0),
             outbound,
             tasks: Mutex::new(tasks),
+            signer: options
+                .signing
+                .map(|k| Mutex::new(signing::Signer::new(k, options.link_id))),
+            unparsed: Mutex::new(Some(unparsed_rx)),
         };
         Ok((
             Link {
@@ -324,7 +396,22 @@ impl Link {
             dropped: s.dropped.load(Ordering::Relaxed),
             sent: s.sent.load(Ordering::Relaxed),
             send_errors: s.send_errors.load(Ordering::Relaxed),
+            unsigned: s.unsigned.load(Ordering::Relaxed),
+            bad_signature: s.bad_signature.load(Ordering::Relaxed),
+            replayed: s.replayed.load(Ordering::Relaxed),
+            unparsed: s.unparsed.load(Ordering::Relaxed),
         }
+    }
+
+    /// Whether frames are signed and checked on this link.
+    pub fn is_signed(&self) -> bool {
+        self.inner.signer.is_some()
+    }
+
+    /// The channel of frames the dialect could not decode ([`Unparsed`]); `Some` only on the
+    /// first call. Until it is taken (and when its reader lags) such frames are counted as bad.
+    pub fn take_unparsed(&self) -> Option<mpsc::Receiver<Unparsed>> {
+        self.inner.unparsed.lock().ok()?.take()
     }
 
     /// How many peers a message sent now would reach.
@@ -345,17 +432,43 @@ impl Link {
     /// numbers the sequence. Returns the number of peers it was handed to (0 when nobody is
     /// connected yet). Send failures are counted, never returned: a link outlives its peers.
     pub async fn send(&self, system_id: u8, component_id: u8, message: &Message) -> usize {
+        let mut payload = [0u8; 255];
+        let n = message.ser(MavlinkVersion::V2, &mut payload);
+        let bytes = self.frame(system_id, component_id, message.message_id(), &payload[..n]);
+        self.send_bytes(&bytes).await
+    }
+
+    /// Sends a raw message (one the dialect cannot represent, e.g. a COMMAND_ACK for an
+    /// unknown command id) as [`Self::send`] does.
+    pub async fn send_raw(
+        &self,
+        system_id: u8,
+        component_id: u8,
+        raw: &frame::RawMessage,
+    ) -> usize {
+        let bytes = self.frame(system_id, component_id, raw.msgid, &raw.payload);
+        self.send_bytes(&bytes).await
+    }
+
+    /// The next frame of this link: numbered, and signed when the link signs.
+    fn frame(&self, system_id: u8, component_id: u8, msgid: u32, payload: &[u8]) -> Vec<u8> {
         let header = MavHeader {
             system_id: u32::from(system_id),
             component_id,
             sequence: self.inner.sequence.fetch_add(1, Ordering::Relaxed),
         };
-        let mut bytes = Vec::with_capacity(64);
-        if mavlink::write_versioned_msg(&mut bytes, MavlinkVersion::V2, header, message).is_err() {
-            Stats::bump(&self.inner.stats.send_errors);
-            return 0;
+        match &self.inner.signer {
+            Some(m) => match m.lock() {
+                Ok(mut s) => frame::encode(
+                    header,
+                    msgid,
+                    payload,
+                    Some((&mut s, signing::timestamp_now())),
+                ),
+                Err(_) => frame::encode(header, msgid, payload, None),
+            },
+            None => frame::encode(header, msgid, payload, None),
         }
-        self.send_bytes(&bytes).await
     }
 
     /// Sends raw bytes (already framed, or deliberately not: tests inject garbage this way) to
@@ -427,51 +540,79 @@ fn live_udp_peers(peers: &Mutex<HashMap<SocketAddr, Instant>>) -> Vec<SocketAddr
 }
 
 /// Decodes every frame in `bytes`, delivering messages and counting failures. Returns the
-/// number of messages decoded.
-fn decode_datagram(
-    bytes: &[u8],
-    peer: SocketAddr,
-    tx: &mpsc::Sender<Incoming>,
-    stats: &Stats,
-) -> usize {
+/// number of frames accepted (delivered or kept raw).
+fn decode_datagram(bytes: &[u8], peer: SocketAddr, rx: &Rx) -> usize {
     let mut reader = mavlink::MavlinkReader::new(bytes);
-    let (mut good, mut bad) = (0usize, 0usize);
+    let (mut good, mut frames) = (0usize, 0usize);
     loop {
-        match reader.read_any_message::<Message>() {
-            Ok((header, message)) => {
-                good += 1;
-                deliver(tx, stats, peer, header, message);
+        match reader.read_any_raw_message::<Message>() {
+            Ok(raw) => {
+                frames += 1;
+                good += usize::from(accept(rx, peer, &raw));
             }
-            Err(mavlink::error::MessageReadError::Parse(_)) => bad += 1,
+            Err(mavlink::error::MessageReadError::Parse(_)) => {
+                frames += 1;
+                Stats::bump(&rx.stats.bad);
+            }
             Err(mavlink::error::MessageReadError::Io(_)) => break,
         }
     }
-    if good == 0 && bad == 0 && !bytes.is_empty() {
-        bad = 1; // a datagram with no valid frame at all
+    if frames == 0 && !bytes.is_empty() {
+        Stats::bump(&rx.stats.bad); // a datagram with no valid frame at all
     }
-    stats.bad.fetch_add(bad as u64, Ordering::Relaxed);
     good
 }
 
-fn deliver(
-    tx: &mpsc::Sender<Incoming>,
-    stats: &Stats,
-    peer: SocketAddr,
-    header: MavHeader,
-    message: Message,
-) {
-    Stats::bump(&stats.received);
-    let version = MavlinkVersion::V2; // the reader accepts both; report what we answer with
-    if tx
-        .try_send(Incoming {
-            peer,
-            header,
-            version,
-            message,
-        })
-        .is_err()
-    {
-        Stats::bump(&stats.dropped);
+/// Checks and delivers one CRC-valid frame; true when it was accepted.
+fn accept(rx: &Rx, peer: SocketAddr, raw: &MAVLinkMessageRaw) -> bool {
+    let decoded = match &rx.verifier {
+        Some(v) => match v.lock() {
+            Ok(mut v) => frame::decode(raw, Some(&mut v), signing::timestamp_now()),
+            Err(_) => frame::Decoded::Bad,
+        },
+        None => frame::decode(raw, None, 0),
+    };
+    let stats = &rx.stats;
+    match decoded {
+        frame::Decoded::Message(header, version, message) => {
+            Stats::bump(&stats.received);
+            if rx
+                .tx
+                .try_send(Incoming {
+                    peer,
+                    header,
+                    version,
+                    message,
+                })
+                .is_err()
+            {
+                Stats::bump(&stats.dropped);
+            }
+            true
+        }
+        frame::Decoded::Unparsed(header, raw) => {
+            Stats::bump(&stats.unparsed);
+            if rx
+                .unparsed
+                .try_send(Unparsed { peer, header, raw })
+                .is_err()
+            {
+                Stats::bump(&stats.bad);
+            }
+            true
+        }
+        frame::Decoded::Rejected(r) => {
+            Stats::bump(match r {
+                signing::Rejection::Unsigned => &stats.unsigned,
+                signing::Rejection::BadSignature => &stats.bad_signature,
+                signing::Rejection::Replay | signing::Rejection::Stale => &stats.replayed,
+            });
+            false
+        }
+        frame::Decoded::Bad => {
+            Stats::bump(&stats.bad);
+            false
+        }
     }
 }
 
@@ -479,14 +620,13 @@ async fn udp_receive_loop(
     socket: Arc<UdpSocket>,
     peers: Arc<Mutex<HashMap<SocketAddr, Instant>>>,
     learn_peers: bool,
-    tx: mpsc::Sender<Incoming>,
-    stats: Arc<Stats>,
+    rx: Rx,
 ) {
     let mut buf = vec![0u8; 65_536];
     loop {
         match socket.recv_from(&mut buf).await {
             Ok((n, peer)) => {
-                let good = decode_datagram(&buf[..n], peer, &tx, &stats);
+                let good = decode_datagram(&buf[..n], peer, &rx);
                 if learn_peers && good > 0 {
                     if let Ok(mut p) = peers.lock() {
                         p.insert(peer, Instant::now());
@@ -499,12 +639,7 @@ async fn udp_receive_loop(
     }
 }
 
-async fn tcp_accept_loop(
-    listener: TcpListener,
-    clients: TcpClients,
-    tx: mpsc::Sender<Incoming>,
-    stats: Arc<Stats>,
-) {
+async fn tcp_accept_loop(listener: TcpListener, clients: TcpClients, rx: Rx) {
     let mut next_id = 0u64;
     let mut sessions: Vec<AbortGuard> = Vec::new();
     loop {
@@ -517,8 +652,7 @@ async fn tcp_accept_loop(
                     peer,
                     next_id,
                     clients.clone(),
-                    tx.clone(),
-                    stats.clone(),
+                    rx.clone(),
                 ))));
             }
             Err(_) => tokio::time::sleep(Duration::from_millis(20)).await,
@@ -535,33 +669,21 @@ impl Drop for AbortGuard {
     }
 }
 
-async fn tcp_connect_loop(
-    addr: SocketAddr,
-    clients: TcpClients,
-    tx: mpsc::Sender<Incoming>,
-    stats: Arc<Stats>,
-) {
+async fn tcp_connect_loop(addr: SocketAddr, clients: TcpClients, rx: Rx) {
     let mut id = 0u64;
     loop {
         if let Ok(Ok(stream)) =
             tokio::time::timeout(Duration::from_secs(2), TcpStream::connect(addr)).await
         {
             id += 1;
-            tcp_session(stream, addr, id, clients.clone(), tx.clone(), stats.clone()).await;
+            tcp_session(stream, addr, id, clients.clone(), rx.clone()).await;
         }
         tokio::time::sleep(TCP_RECONNECT_PAUSE).await;
     }
 }
 
 /// Serves one TCP connection until it closes: registers a writer, decodes incoming frames.
-async fn tcp_session(
-    stream: TcpStream,
-    peer: SocketAddr,
-    id: u64,
-    clients: TcpClients,
-    tx: mpsc::Sender<Incoming>,
-    stats: Arc<Stats>,
-) {
+async fn tcp_session(stream: TcpStream, peer: SocketAddr, id: u64, clients: TcpClients, rx: Rx) {
     let _ = stream.set_nodelay(true);
     let (read_half, mut write_half) = stream.into_split();
     let (out_tx, mut out_rx) = mpsc::channel::<Arc<[u8]>>(1024);
@@ -577,9 +699,11 @@ async fn tcp_session(
     }));
     let mut reader = mavlink::AsyncMavlinkReader::new(read_half);
     loop {
-        match reader.read_any_message::<Message>().await {
-            Ok((header, message)) => deliver(&tx, &stats, peer, header, message),
-            Err(mavlink::error::MessageReadError::Parse(_)) => Stats::bump(&stats.bad),
+        match reader.read_any_raw_message::<Message>().await {
+            Ok(raw) => {
+                accept(&rx, peer, &raw);
+            }
+            Err(mavlink::error::MessageReadError::Parse(_)) => Stats::bump(&rx.stats.bad),
             Err(mavlink::error::MessageReadError::Io(_)) => break,
         }
         if writer.0.is_finished() {

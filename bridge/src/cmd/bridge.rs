@@ -33,7 +33,7 @@ pub struct Args {
     pub vehicle: String,
     /// Home (origin of the local NED frame), `LAT,LON[,ALT]` in degrees and metres. Without it the
     /// vehicle's HOME_POSITION is used.
-    #[arg(long, value_parser = parse_home)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_home)]
     pub home: Option<Geodetic>,
     /// Who steers: the autopilot in AUTO (mission) or the bridge (thrusters).
     #[arg(long, value_enum, default_value_t = Control::Mission)]

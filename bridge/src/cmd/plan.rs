@@ -21,10 +21,10 @@ pub struct Args {
     /// Scenario file (TOML): start, goal, `[planner]` settings, `[[obstacles]]`.
     pub scenario: PathBuf,
     /// Override the start, "X,Y,Z" in metres (NED: x north, y east, z down).
-    #[arg(long, value_parser = parse_point)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_point)]
     pub start: Option<[f64; 3]>,
     /// Override the goal, "X,Y,Z" in metres (NED).
-    #[arg(long, value_parser = parse_point)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_point)]
     pub goal: Option<[f64; 3]>,
     /// Planning space: "surface" keeps the boat at z = 0 (default: the scenario's, else surface);
     /// "3d" plans in space like the paper's figures.

@@ -45,7 +45,7 @@ pub struct Args {
     #[arg(long, default_value = "udpin:127.0.0.1:14550")]
     pub listen: Vec<String>,
     /// Home and origin of the local NED frame: `LAT,LON[,ALT]` (degrees, metres).
-    #[arg(long, default_value = DEFAULT_HOME)]
+    #[arg(long, allow_hyphen_values = true, default_value = DEFAULT_HOME)]
     pub home: String,
     /// Simulated seconds per wall-clock second.
     #[arg(long, default_value_t = 1.0)]

@@ -26,6 +26,7 @@ use crate::link::dialect::{
     MavCmd, MavFrame, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_COUNT_DATA,
     MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA,
 };
+use crate::link::frame::RawMessage;
 use crate::link::Message;
 
 /// Which request message the vehicle uses to ask for upload items.
@@ -134,6 +135,81 @@ pub fn is_global_frame(frame: MavFrame) -> bool {
             | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
             | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
     )
+}
+
+/// Commands whose x/y are a position (latitude/longitude in a global frame).
+fn has_position(command: MavCmd) -> bool {
+    matches!(
+        command,
+        MavCmd::MAV_CMD_NAV_WAYPOINT
+            | MavCmd::MAV_CMD_NAV_LOITER_UNLIM
+            | MavCmd::MAV_CMD_NAV_LOITER_TURNS
+            | MavCmd::MAV_CMD_NAV_LOITER_TIME
+            | MavCmd::MAV_CMD_NAV_SPLINE_WAYPOINT
+            | MavCmd::MAV_CMD_DO_SET_HOME
+            | MavCmd::MAV_CMD_DO_SET_ROI
+            | MavCmd::MAV_CMD_DO_SET_ROI_LOCATION
+    )
+}
+
+/// The mission commands a Rover boat stores; anything else is MAV_MISSION_UNSUPPORTED.
+fn is_supported(command: MavCmd) -> bool {
+    has_position(command)
+        || matches!(
+            command,
+            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH
+                | MavCmd::MAV_CMD_NAV_DELAY
+                | MavCmd::MAV_CMD_CONDITION_DELAY
+                | MavCmd::MAV_CMD_CONDITION_DISTANCE
+                | MavCmd::MAV_CMD_CONDITION_YAW
+                | MavCmd::MAV_CMD_DO_JUMP
+                | MavCmd::MAV_CMD_DO_CHANGE_SPEED
+                | MavCmd::MAV_CMD_DO_SET_SERVO
+                | MavCmd::MAV_CMD_DO_REPEAT_SERVO
+                | MavCmd::MAV_CMD_DO_SET_RELAY
+                | MavCmd::MAV_CMD_DO_REPEAT_RELAY
+                | MavCmd::MAV_CMD_DO_SET_REVERSE
+                | MavCmd::MAV_CMD_DO_SET_ROI_NONE
+        )
+}
+
+/// Checks an upload item as ArduPilot's `AP_Mission::mavlink_int_to_mission_cmd` does: the
+/// command must be one the boat stores (MAV_MISSION_UNSUPPORTED), the frame MISSION or a global
+/// one (MAV_MISSION_UNSUPPORTED_FRAME; local frames are refused), and a position within
+/// ±90° latitude (MAV_MISSION_INVALID_PARAM5_X) and ±180° longitude (INVALID_PARAM6_Y).
+#[allow(deprecated)]
+pub fn check_item(item: &MISSION_ITEM_INT_DATA) -> Result<(), MavMissionResult> {
+    if !is_supported(item.command) {
+        return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+    }
+    if !(item.frame == MavFrame::MAV_FRAME_MISSION || is_global_frame(item.frame)) {
+        return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+    }
+    if has_position(item.command) && is_global_frame(item.frame) {
+        if item.x.unsigned_abs() > 900_000_000 {
+            return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X);
+        }
+        if item.y.unsigned_abs() > 1_800_000_000 {
+            return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y);
+        }
+    }
+    Ok(())
+}
+
+/// A float MISSION_ITEM's position before it is converted to degrees × 1e7: NaN, ±inf and
+/// values beyond ±90° / ±180° are refused (ArduPilot refuses what does not fit the integer
+/// form), so NaN never becomes the equator.
+fn check_float_position(m: &MISSION_ITEM_DATA) -> Result<(), MavMissionResult> {
+    if m.seq == 0 || !has_position(m.command) || !is_global_frame(m.frame) {
+        return Ok(());
+    }
+    if !(m.x.is_finite() && m.x.abs() <= 90.0) {
+        return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X);
+    }
+    if !(m.y.is_finite() && m.y.abs() <= 180.0) {
+        return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y);
+    }
+    Ok(())
 }
 
 /// A NAV_WAYPOINT item in frame GLOBAL_RELATIVE_ALT_INT (as ground stations upload them).
@@ -296,7 +372,10 @@ impl MissionServer {
                 self.on_item(now, from, m.clone(), &mut out)
             }
             Message::MISSION_ITEM(m) if self.targets_us(m.target_system, m.target_component) => {
-                self.on_item(now, from, item_to_int(m), &mut out)
+                match check_float_position(m) {
+                    Ok(()) => self.on_item(now, from, item_to_int(m), &mut out),
+                    Err(e) => self.on_item_refused(now, from, m.seq, e, &mut out),
+                }
             }
             Message::MISSION_REQUEST_LIST(m)
                 if self.targets_us(m.target_system, m.target_component) =>
@@ -469,6 +548,13 @@ impl MissionServer {
             }));
             return;
         }
+        if item.seq > 0 {
+            if let Err(e) = check_item(&item) {
+                let seq = item.seq;
+                self.on_item_refused(now, from, seq, e, out);
+                return;
+            }
+        }
         let mut item = item;
         item.target_system = 0;
         item.target_component = 0;
@@ -494,6 +580,85 @@ impl MissionServer {
             let seq = *next;
             out.messages.push(self.request(from, seq));
         }
+    }
+
+    /// An item of the current upload that cannot be stored: the uploader gets the reason as
+    /// MISSION_ACK and the upload ends (ArduPilot frees the transfer on the first bad item);
+    /// the stored mission is left as it was. An item from anyone else, or not the one awaited,
+    /// is treated as [`Self::on_item`] treats it.
+    fn on_item_refused(
+        &mut self,
+        now: Duration,
+        from: Partner,
+        seq: u16,
+        result: MavMissionResult,
+        out: &mut Reply,
+    ) {
+        match &self.state {
+            State::Receiving { partner, next, .. } if *partner == from && seq == *next => {
+                self.state = State::Idle;
+                out.event = Some(MissionEvent::UploadCancelled);
+                out.messages
+                    .push(self.ack(from, result, MavMissionType::MAV_MISSION_TYPE_MISSION));
+            }
+            State::Receiving { .. } => {
+                // not the awaited item: the same answer as for a valid one (DENIED to another
+                // uploader, INVALID_SEQUENCE ahead, silence for a duplicate)
+                let item = MISSION_ITEM_INT_DATA {
+                    seq,
+                    ..MISSION_ITEM_INT_DATA::DEFAULT
+                };
+                self.on_item(now, from, item, out);
+            }
+            _ => {}
+        }
+    }
+
+    /// A MISSION_ITEM or MISSION_ITEM_INT the dialect could not decode (an unknown command,
+    /// frame or mission type), kept raw: refused with MAV_MISSION_UNSUPPORTED (command) or
+    /// MAV_MISSION_UNSUPPORTED_FRAME (frame), as ArduPilot does, instead of stalling the upload.
+    pub fn handle_unparsed_item(
+        &mut self,
+        now: Duration,
+        from: Partner,
+        raw: &RawMessage,
+    ) -> Reply {
+        let mut out = Reply::default();
+        // both items: seq u16 at 28, command u16 at 30, targets at 32 and 33, frame at 34,
+        // mission_type (extension) at 37
+        if !self.targets_us(raw.u8_at(32), raw.u8_at(33)) {
+            return out;
+        }
+        let seq = raw.u16_at(28);
+        let with = |patches: &[(usize, &[u8])]| {
+            let mut r = raw.clone();
+            r.payload.resize(38, 0);
+            for (at, bytes) in patches {
+                r.payload[*at..*at + bytes.len()].copy_from_slice(bytes);
+            }
+            r.parse().is_ok()
+        };
+        let nav_waypoint = 16u16.to_le_bytes();
+        let global_int = [6u8];
+        // the command is checked first (an unknown command and frame: UNSUPPORTED)
+        let result = if with(&[(30, &nav_waypoint)]) {
+            MavMissionResult::MAV_MISSION_UNSUPPORTED
+        } else if with(&[(34, &global_int)]) {
+            MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
+        } else {
+            MavMissionResult::MAV_MISSION_UNSUPPORTED
+        };
+        if seq == 0 {
+            // the home slot's content is ignored (see on_item)
+            let home = MISSION_ITEM_INT_DATA {
+                seq: 0,
+                ..MISSION_ITEM_INT_DATA::DEFAULT
+            };
+            self.on_item(now, from, home, &mut out);
+        } else {
+            self.on_item_refused(now, from, seq, result, &mut out);
+        }
+        out
     }
 
     fn on_request(
@@ -897,5 +1062,128 @@ mod tests {
             Some(MavMissionResult::MAV_MISSION_NO_SPACE)
         );
         assert!(!s.is_receiving());
+    }
+
+    /// Starts an upload of `n` items and sends seq 0 (home): the server then awaits seq 1.
+    fn upload_to_seq1(s: &mut MissionServer, n: u16) {
+        s.handle(ms(0), GCS, &count(n));
+        let r = s.handle(ms(1), GCS, &item(0)).messages;
+        assert_eq!(requested_seq(&r[0]), Some(1));
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn bad_positions_frames_and_commands_are_refused_and_end_the_upload() {
+        let lat = |deg: f64| (deg * 1e7) as i32;
+        let cases: Vec<(MISSION_ITEM_INT_DATA, MavMissionResult)> = vec![
+            (
+                waypoint(1, lat(91.0), 0, 0.0),
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            ),
+            (
+                waypoint(1, lat(-90.5), 0, 0.0),
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            ),
+            (
+                waypoint(1, 0, lat(181.0), 0.0),
+                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
+            ),
+            (
+                MISSION_ITEM_INT_DATA {
+                    frame: MavFrame::MAV_FRAME_LOCAL_NED,
+                    ..waypoint(1, 100, 100, 0.0)
+                },
+                MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+            ),
+            (
+                MISSION_ITEM_INT_DATA {
+                    command: MavCmd::MAV_CMD_NAV_TAKEOFF,
+                    ..waypoint(1, 0, 0, 0.0)
+                },
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            ),
+        ];
+        for (bad, want) in cases {
+            let mut s = server(RequestStyle::Int);
+            upload_to_seq1(&mut s, 3);
+            let mut m = bad.clone();
+            m.target_system = 1;
+            m.target_component = 1;
+            let r = s.handle(ms(2), GCS, &Message::MISSION_ITEM_INT(m));
+            assert_eq!(r.messages.iter().find_map(ack_of), Some(want), "{bad:?}");
+            assert_eq!(r.event, Some(MissionEvent::UploadCancelled));
+            assert!(!s.is_receiving());
+            assert_eq!(s.total(), 0, "nothing stored");
+        }
+        // the float MISSION_ITEM: NaN, inf and 1e30 never become the equator
+        for (x, y, want) in [
+            (
+                f32::NAN,
+                8.0,
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            ),
+            (
+                f32::INFINITY,
+                8.0,
+                MavMissionResult::MAV_MISSION_INVALID_PARAM5_X,
+            ),
+            (1e30, 8.0, MavMissionResult::MAV_MISSION_INVALID_PARAM5_X),
+            (
+                47.0,
+                f32::NEG_INFINITY,
+                MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y,
+            ),
+            (47.0, 181.0, MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y),
+        ] {
+            let mut s = server(RequestStyle::Legacy);
+            upload_to_seq1(&mut s, 2);
+            let m = MISSION_ITEM_DATA {
+                x,
+                y,
+                seq: 1,
+                command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+                frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                target_system: 1,
+                target_component: 1,
+                ..MISSION_ITEM_DATA::DEFAULT
+            };
+            let r = s.handle(ms(2), GCS, &Message::MISSION_ITEM(m));
+            assert_eq!(r.messages.iter().find_map(ack_of), Some(want), "{x} {y}");
+            assert_eq!(s.total(), 0);
+        }
+    }
+
+    #[test]
+    fn unknown_frame_or_command_in_a_raw_item_is_refused_not_stalled() {
+        for (offset, bytes, want) in [
+            (
+                34usize,
+                vec![99u8],
+                MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+            ),
+            (
+                30,
+                12345u16.to_le_bytes().to_vec(),
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            ),
+            (
+                30,
+                0u16.to_le_bytes().to_vec(),
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            ),
+        ] {
+            let mut s = server(RequestStyle::Int);
+            upload_to_seq1(&mut s, 3);
+            let mut raw = RawMessage::from_message(&item(1));
+            raw.payload.resize(38, 0);
+            raw.payload[offset..offset + bytes.len()].copy_from_slice(&bytes);
+            assert!(raw.parse().is_err(), "the dialect refuses it");
+            let r = s.handle_unparsed_item(ms(2), GCS, &raw);
+            assert_eq!(r.messages.iter().find_map(ack_of), Some(want));
+            assert!(!s.is_receiving());
+            // another uploader can start at once
+            let r = s.handle(ms(3), OTHER, &count(2));
+            assert!(r.messages.iter().any(|m| requested_seq(m) == Some(0)));
+        }
     }
 }

@@ -5,6 +5,7 @@
 //! - [`mission`]: the vehicle side of the mission protocol, a pure steppable state machine.
 //! - [`vehicle`]: the boat as a pure state machine: modes, arming, commands, thruster inputs,
 //!   mission following, collisions, telemetry messages.
+//! - [`params`]: the parameter table, with ArduPilot Rover's names and types.
 //! - [`telemetry`]: which stream is due when (MAV_CMD_SET_MESSAGE_INTERVAL).
 //! - [`plant`]: the autopilot's law on the core's vessel model, guidance and allocation.
 //! - [`json_physics`]: the vessel model as the physics of an ArduPilot SITL (`--model JSON`).
@@ -12,6 +13,7 @@
 
 pub mod json_physics;
 pub mod mission;
+pub mod params;
 pub mod plant;
 pub mod server;
 pub mod telemetry;

@@ -12,6 +12,7 @@ use tokio::sync::mpsc;
 use tokio::time::{Instant, MissedTickBehavior};
 
 use super::vehicle::Vehicle;
+use crate::link::frame::RawMessage;
 use crate::link::{Incoming, Link, Message};
 
 /// How the server runs.
@@ -53,6 +54,8 @@ pub struct ServeSummary {
     pub received: u64,
     /// Bad packets counted on all links.
     pub bad: u64,
+    /// Frames dropped by the signature check on all links (unsigned, wrong key, replays).
+    pub rejected: u64,
 }
 
 /// Wall-clock step of the loop.
@@ -61,7 +64,7 @@ const TICK: Duration = Duration::from_millis(5);
 const MAX_GAP: Duration = Duration::from_millis(250);
 
 /// Merges the incoming channels of several links into one.
-pub fn merge(receivers: Vec<mpsc::Receiver<Incoming>>) -> mpsc::Receiver<Incoming> {
+pub fn merge<T: Send + 'static>(receivers: Vec<mpsc::Receiver<T>>) -> mpsc::Receiver<T> {
     let (tx, rx) = mpsc::channel(crate::link::INCOMING_CAPACITY);
     for mut r in receivers {
         let tx = tx.clone();
@@ -80,6 +83,14 @@ async fn send_all(links: &[Link], sysid: u8, compid: u8, messages: &[Message]) {
     for m in messages {
         for l in links {
             l.send(sysid, compid, m).await;
+        }
+    }
+}
+
+async fn send_all_raw(links: &[Link], sysid: u8, compid: u8, messages: &[RawMessage]) {
+    for m in messages {
+        for l in links {
+            l.send_raw(sysid, compid, m).await;
         }
     }
 }
@@ -120,6 +131,7 @@ pub async fn serve(
     sysid: u8,
     compid: u8,
 ) -> ServeSummary {
+    let mut unparsed = merge(links.iter().filter_map(Link::take_unparsed).collect());
     let start = Instant::now();
     let mut last = start;
     let mut next_status = opts.status_every.map(|d| start + d);
@@ -143,6 +155,14 @@ pub async fn serve(
                 let now = start.elapsed();
                 let out = vehicle.handle(now, (from_sys, inc.header.component_id), &inc.message);
                 send_all(&links, sysid, compid, &out).await;
+            }
+            Some(u) = unparsed.recv() => {
+                let from_sys = u8::try_from(u.header.system_id).unwrap_or(u8::MAX);
+                let now = start.elapsed();
+                let (out, raw) =
+                    vehicle.handle_unparsed(now, (from_sys, u.header.component_id), &u.raw);
+                send_all(&links, sysid, compid, &out).await;
+                send_all_raw(&links, sysid, compid, &raw).await;
             }
             _ = tick.tick() => {
                 let now_i = Instant::now();
@@ -174,10 +194,13 @@ pub async fn serve(
             vehicle.take_log();
         }
     }
-    let counts = links
-        .iter()
-        .map(Link::counts)
-        .fold((0, 0), |a, c| (a.0 + c.received, a.1 + c.bad));
+    let counts = links.iter().map(Link::counts).fold((0, 0, 0), |a, c| {
+        (
+            a.0 + c.received,
+            a.1 + c.bad,
+            a.2 + c.unsigned + c.bad_signature + c.replayed,
+        )
+    });
     let s = vehicle.state();
     ServeSummary {
         sim_time: vehicle.sim_time(),
@@ -186,6 +209,7 @@ pub async fn serve(
         collision: vehicle.collision().map(str::to_string),
         received: counts.0,
         bad: counts.1,
+        rejected: counts.2,
     }
 }
 

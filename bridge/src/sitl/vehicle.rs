@@ -19,10 +19,12 @@
 use std::time::Duration;
 
 use super::mission::{self, MissionConfig, MissionEvent, MissionServer, Partner};
+use super::params::{self, ParamTable};
 use super::plant::{self, VesselParams, VesselState};
 use super::telemetry::{ids, IntervalResult, Scheduler};
 use crate::geo::{Geodetic, LocalFrame};
 use crate::link::dialect::*;
+use crate::link::frame::{self, statustext_chunks, RawMessage};
 use crate::link::Message;
 
 /// Rover custom modes (HEARTBEAT.custom_mode).
@@ -203,6 +205,7 @@ pub struct Vehicle {
     mission: MissionServer,
     auto: AutoState,
     telemetry: Scheduler,
+    params: ParamTable,
     rc: Option<Timed<(f64, f64)>>,
     actuators: Option<Timed<Levels>>,
     guided_target: Option<[f64; 2]>,
@@ -211,20 +214,26 @@ pub struct Vehicle {
     outbox: Vec<Message>,
     log: Vec<String>,
     distance_travelled: f64,
-}
-
-fn statustext(severity: MavSeverity, text: &str) -> Message {
-    Message::STATUSTEXT(STATUSTEXT_DATA {
-        severity,
-        text: text.into(),
-        id: 0,
-        chunk_seq: 0,
-    })
+    statustext_id: u16,
 }
 
 /// PWM (µs) → [-1, 1] about 1500 over ±400.
 fn pwm_to_unit(pwm: u16) -> f64 {
     ((f64::from(pwm) - 1500.0) / 400.0).clamp(-1.0, 1.0)
+}
+
+/// The custom mode number of DO_SET_MODE's param1 (base mode) and param2 (custom mode): the
+/// base mode must have MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, the custom mode must be a whole
+/// number in u32 (NaN, -1 or 2.5 are refused, never read as 0 = MANUAL).
+pub fn mode_params(base: f32, custom: f32) -> Result<u32, String> {
+    let whole = |v: f32| v.is_finite() && v >= 0.0 && v.fract() == 0.0 && v <= u32::MAX as f32;
+    if !whole(base) || (base as u32) & 1 == 0 {
+        return Err(format!("base mode {base} has no custom mode flag"));
+    }
+    if !whole(custom) {
+        return Err(format!("mode {custom} is not a mode number"));
+    }
+    Ok(custom as u32)
 }
 
 impl Vehicle {
@@ -275,6 +284,12 @@ impl Vehicle {
                 started: false,
             },
             telemetry: Scheduler::new(),
+            params: ParamTable::rover_boat(
+                cfg.system_id,
+                cfg.wp_radius,
+                cfg.wp_speed,
+                cfg.rc_timeout.as_secs_f64(),
+            ),
             rc: None,
             actuators: None,
             guided_target: None,
@@ -283,6 +298,7 @@ impl Vehicle {
             outbox: Vec::new(),
             log: Vec::new(),
             distance_travelled: 0.0,
+            statustext_id: 0,
             cfg,
         })
     }
@@ -347,8 +363,12 @@ impl Vehicle {
         std::mem::take(&mut self.log)
     }
 
+    /// A STATUSTEXT to every ground station (in MAVLink 2 chunks when longer than 50
+    /// characters) and a log line.
     fn say(&mut self, severity: MavSeverity, text: String) {
-        self.outbox.push(statustext(severity, &text));
+        self.statustext_id = self.statustext_id.wrapping_add(1).max(1);
+        self.outbox
+            .extend(statustext_chunks(severity, &text, self.statustext_id));
         self.log.push(text);
     }
 
@@ -436,40 +456,21 @@ impl Vehicle {
             Message::PARAM_REQUEST_LIST(m)
                 if self.targets_us(m.target_system, m.target_component) =>
             {
-                let n = self.param_names().len();
-                for i in 0..n {
-                    out.push(self.param_value(i));
-                }
+                out.extend((0..self.params.len()).filter_map(|i| self.params.message(i)));
             }
             Message::PARAM_REQUEST_READ(m)
                 if self.targets_us(m.target_system, m.target_component) =>
             {
+                // an unknown name or index gets no answer, as from ArduPilot
                 let idx = if m.param_index >= 0 {
                     Some(m.param_index as usize)
                 } else {
-                    let name = m
-                        .param_id
-                        .to_str()
-                        .unwrap_or("")
-                        .trim_end_matches('\0')
-                        .to_string();
-                    self.param_names().iter().position(|p| *p == name)
+                    self.params.index(&params::param_name(&m.param_id))
                 };
-                if let Some(i) = idx.filter(|&i| i < self.param_names().len()) {
-                    out.push(self.param_value(i));
-                }
+                out.extend(idx.and_then(|i| self.params.message(i)));
             }
             Message::PARAM_SET(m) if self.targets_us(m.target_system, m.target_component) => {
-                let name = m
-                    .param_id
-                    .to_str()
-                    .unwrap_or("")
-                    .trim_end_matches('\0')
-                    .to_string();
-                if let Some(i) = self.param_names().iter().position(|p| *p == name) {
-                    self.set_param(i, f64::from(m.param_value));
-                    out.push(self.param_value(i));
-                }
+                out.extend(self.param_set(&params::param_name(&m.param_id), m.param_value));
             }
             _ => {}
         }
@@ -576,6 +577,18 @@ impl Vehicle {
         let Some(mode) = Mode::from_number(n) else {
             return MavResult::MAV_RESULT_UNSUPPORTED;
         };
+        if let Some(label) = self.collided.clone() {
+            if matches!(mode, Mode::Auto | Mode::Guided | Mode::Rtl) {
+                self.say(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    format!(
+                        "Flight mode change to {} failed: collided with {label}; reboot to clear",
+                        mode.name()
+                    ),
+                );
+                return MavResult::MAV_RESULT_FAILED;
+            }
+        }
         if matches!(mode, Mode::Auto | Mode::Guided | Mode::Rtl) && !self.position_ready() {
             return self.not_ready(mode.name());
         }
@@ -655,6 +668,9 @@ impl Vehicle {
         out: &mut Vec<Message>,
     ) -> MavResult {
         use MavResult::*;
+        if let Some(result) = self.collided_gate(command, &p) {
+            return result;
+        }
         match command {
             MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
                 if p[0] == 1.0 && !self.position_ready() {
@@ -675,12 +691,16 @@ impl Vehicle {
                     MAV_RESULT_DENIED
                 }
             }
-            MavCmd::MAV_CMD_DO_SET_MODE => {
-                if (p[0] as u32) & 1 == 0 {
-                    return MAV_RESULT_DENIED; // only custom modes are meaningful here
+            MavCmd::MAV_CMD_DO_SET_MODE => match mode_params(p[0], p[1]) {
+                Ok(n) => self.set_mode_number(n),
+                Err(why) => {
+                    self.say(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        format!("Mode change refused: {why}"),
+                    );
+                    MAV_RESULT_DENIED
                 }
-                self.set_mode_number(p[1] as u32)
-            }
+            },
             MavCmd::MAV_CMD_MISSION_START => {
                 if !self.position_ready() {
                     return self.not_ready("Mission start");
@@ -786,49 +806,124 @@ impl Vehicle {
         }
     }
 
-    // ---------------------------------------------------------------- parameters
-
-    fn param_names(&self) -> &'static [&'static str] {
-        &[
-            "SYSID_THISMAV",
-            "FRAME_CLASS",
-            "WP_RADIUS",
-            "WP_SPEED",
-            "RC_OVERRIDE_TIME",
-        ]
+    /// After a collision the boat stays stopped until it is rebooted: arming and the moving
+    /// modes are refused with the reason (as ArduPilot refuses with "Arm: ..."), and
+    /// MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (param1 1 or 3, disarmed) clears the collision.
+    /// Returns the result when this decides the command.
+    fn collided_gate(&mut self, command: MavCmd, p: &[f32; 7]) -> Option<MavResult> {
+        use MavResult::*;
+        if command == MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN {
+            if !(p[0] == 1.0 || p[0] == 3.0) {
+                return Some(MAV_RESULT_UNSUPPORTED);
+            }
+            if self.armed {
+                self.say(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    "Reboot refused: disarm first".into(),
+                );
+                return Some(MAV_RESULT_FAILED);
+            }
+            self.reboot();
+            return Some(MAV_RESULT_ACCEPTED);
+        }
+        let label = self.collided.clone()?;
+        let what = match command {
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM if p[0] == 1.0 => "Arm",
+            MavCmd::MAV_CMD_MISSION_START => "Mission start",
+            MavCmd::MAV_CMD_DO_REPOSITION => "GUIDED",
+            _ => return None,
+        };
+        self.say(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            format!("{what}: collided with {label}; reboot to clear"),
+        );
+        Some(MAV_RESULT_FAILED)
     }
 
-    fn param(&self, i: usize) -> f64 {
-        match i {
-            0 => f64::from(self.cfg.system_id),
-            1 => 2.0, // boat
-            2 => self.cfg.wp_radius,
-            3 => self.cfg.wp_speed,
-            _ => self.cfg.rc_timeout.as_secs_f64(),
+    /// What a reboot of the autopilot does to the simulated boat: the collision is cleared, the
+    /// thrusters disarmed, HOLD, inputs dropped, the mission (kept) back at its start.
+    fn reboot(&mut self) {
+        self.say(MavSeverity::MAV_SEVERITY_INFO, "Rebooting".into());
+        if let Some(label) = self.collided.take() {
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Collision with {label} cleared"),
+            );
         }
+        self.armed = false;
+        self.set_mode(Mode::Hold);
+        self.rc = None;
+        self.actuators = None;
+        self.auto = AutoState {
+            current: 0,
+            leg_start: [self.state.eta[0], self.state.eta[1]],
+            hold_until: None,
+            complete: false,
+            started: false,
+        };
     }
 
-    fn set_param(&mut self, i: usize, v: f64) {
-        if !v.is_finite() {
-            return;
-        }
-        match i {
-            2 if v > 0.0 => self.cfg.wp_radius = v,
-            3 if v > 0.0 => self.cfg.wp_speed = v.min(5.0),
-            4 if v > 0.0 => self.cfg.rc_timeout = Duration::from_secs_f64(v),
+    /// Answers a frame the dialect could not decode (an unknown enum value): a COMMAND_LONG or
+    /// COMMAND_INT with a command id it does not know gets COMMAND_ACK UNSUPPORTED with that id
+    /// (as ArduPilot answers any command it has no handler for); a mission item with an unknown
+    /// frame or command gets the mission server's refusal. Returns typed and raw replies.
+    pub fn handle_unparsed(
+        &mut self,
+        now_wall: Duration,
+        from: Partner,
+        raw: &RawMessage,
+    ) -> (Vec<Message>, Vec<RawMessage>) {
+        let mut out = Vec::new();
+        let mut raw_out = Vec::new();
+        match raw.msgid {
+            frame::ids::COMMAND_LONG | frame::ids::COMMAND_INT => {
+                // COMMAND_LONG: command u16 at 28, targets at 30, 31; COMMAND_INT: the same
+                let (command, ts, tc) = (raw.u16_at(28), raw.u8_at(30), raw.u8_at(31));
+                if self.targets_us(ts, tc) {
+                    self.log.push(format!("command {command} unsupported"));
+                    raw_out.push(RawMessage::command_ack(
+                        command,
+                        MavResult::MAV_RESULT_UNSUPPORTED,
+                        from,
+                    ));
+                }
+            }
+            frame::ids::MISSION_ITEM | frame::ids::MISSION_ITEM_INT => {
+                let reply = self.mission.handle_unparsed_item(now_wall, from, raw);
+                out.extend(reply.messages);
+                if let Some(ev) = reply.event {
+                    self.on_mission_event(ev);
+                }
+            }
             _ => {}
         }
+        out.append(&mut self.outbox);
+        (out, raw_out)
     }
 
-    fn param_value(&self, i: usize) -> Message {
-        let names = self.param_names();
-        Message::PARAM_VALUE(PARAM_VALUE_DATA {
-            param_value: self.param(i) as f32,
-            param_count: names.len() as u16,
-            param_index: i as u16,
-            param_id: names[i].into(),
-            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-        })
+    // ---------------------------------------------------------------- parameters
+
+    /// The parameter table.
+    pub fn params(&self) -> &ParamTable {
+        &self.params
+    }
+
+    /// PARAM_SET: stores the value (as [`ParamTable::set`] does), applies the ones the boat
+    /// acts on, and answers with the value now in force; an unknown name gets no answer.
+    fn param_set(&mut self, name: &str, value: f32) -> Option<Message> {
+        let Some(i) = self.params.index(name) else {
+            self.log
+                .push(format!("PARAM_SET of unknown parameter {name:?} ignored"));
+            return None;
+        };
+        let v = self.params.set(i, f64::from(value))?;
+        match name {
+            "WP_RADIUS" => self.cfg.wp_radius = v,
+            "WP_SPEED" => self.cfg.wp_speed = v,
+            "RC_OVERRIDE_TIME" if v > 0.0 => self.cfg.rc_timeout = Duration::from_secs_f64(v),
+            _ => {}
+        }
+        self.params.message(i)
     }
 
     // ---------------------------------------------------------------- physics
@@ -1307,7 +1402,9 @@ impl Vehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::dialect::{MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA};
+    use crate::link::dialect::{
+        MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA,
+    };
 
     const GCS: Partner = (255, 190);
 
@@ -1777,5 +1874,190 @@ mod tests {
             }),
         );
         assert!(matches!(&out[0], Message::PARAM_VALUE(p) if p.param_value == 3.5));
+    }
+
+    #[test]
+    fn bad_mode_numbers_are_refused_not_read_as_manual() {
+        let mut v = boat();
+        for (base, custom, want) in [
+            (1.0, f32::NAN, MavResult::MAV_RESULT_DENIED),
+            (1.0, -1.0, MavResult::MAV_RESULT_DENIED),
+            (1.0, 2.5, MavResult::MAV_RESULT_DENIED),
+            (1.0, f32::INFINITY, MavResult::MAV_RESULT_DENIED),
+            (f32::NAN, 0.0, MavResult::MAV_RESULT_DENIED),
+            (0.0, 0.0, MavResult::MAV_RESULT_DENIED),
+            (1.0, 99.0, MavResult::MAV_RESULT_UNSUPPORTED),
+        ] {
+            let out = v.handle(
+                Duration::ZERO,
+                GCS,
+                &cmd(
+                    MavCmd::MAV_CMD_DO_SET_MODE,
+                    [base, custom, 0., 0., 0., 0., 0.],
+                ),
+            );
+            assert_eq!(
+                ack_result(&out, MavCmd::MAV_CMD_DO_SET_MODE),
+                want,
+                "{base} {custom}"
+            );
+            assert_eq!(v.mode(), Mode::Hold, "{base} {custom}");
+        }
+        assert_eq!(mode_params(1.0, 10.0), Ok(10));
+    }
+
+    #[test]
+    fn unknown_command_ids_are_acked_unsupported_with_their_id() {
+        let mut v = boat();
+        for id in [0u16, 1, 12345, 65535] {
+            let mut raw = RawMessage::from_message(&cmd(MavCmd::MAV_CMD_NAV_WAYPOINT, [0.0; 7]));
+            raw.payload.resize(33, 0);
+            raw.payload[28..30].copy_from_slice(&id.to_le_bytes());
+            let (typed, acks) = v.handle_unparsed(Duration::ZERO, GCS, &raw);
+            assert!(typed.is_empty(), "{typed:?}");
+            assert_eq!(acks.len(), 1);
+            assert_eq!(
+                (acks[0].u16_at(0), acks[0].u8_at(2)),
+                (id, 3),
+                "UNSUPPORTED"
+            );
+            // addressed to another system: no answer
+            raw.payload[30] = 9;
+            assert!(v.handle_unparsed(Duration::ZERO, GCS, &raw).1.is_empty());
+        }
+    }
+
+    fn texts(out: &[Message]) -> String {
+        out.iter()
+            .filter_map(|m| match m {
+                Message::STATUSTEXT(t) => Some(t.text.to_str().unwrap_or("").to_string()),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+            .join("")
+    }
+
+    #[test]
+    fn a_collided_boat_refuses_arm_and_auto_until_rebooted() {
+        let mut v = boat();
+        v.set_obstacles(Box::new(Wall));
+        upload(&mut v, &[[40.0, 0.0]]);
+        let arm = cmd(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0., 0., 0., 0., 0., 0.],
+        );
+        v.handle(Duration::ZERO, GCS, &arm);
+        v.handle(
+            Duration::ZERO,
+            GCS,
+            &cmd(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
+        );
+        let mut wall = Duration::ZERO;
+        run(&mut v, &mut wall, 30.0);
+        assert_eq!(v.collision(), Some("wall"));
+        let out = v.handle(wall, GCS, &arm);
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM),
+            MavResult::MAV_RESULT_FAILED
+        );
+        assert!(
+            texts(&out).contains("Arm: collided with wall"),
+            "{}",
+            texts(&out)
+        );
+        let auto = cmd(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 10.0, 0., 0., 0., 0., 0.]);
+        let out = v.handle(wall, GCS, &auto);
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_DO_SET_MODE),
+            MavResult::MAV_RESULT_FAILED
+        );
+        let out = v.handle(wall, GCS, &cmd(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]));
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_MISSION_START),
+            MavResult::MAV_RESULT_FAILED
+        );
+        assert!(!v.armed() && v.mode() == Mode::Hold);
+        // reboot: accepted, the collision cleared, arming works again
+        let reboot = cmd(
+            MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+            [1.0, 0., 0., 0., 0., 0., 0.],
+        );
+        let out = v.handle(wall, GCS, &reboot);
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        assert_eq!(v.collision(), None);
+        let out = v.handle(wall, GCS, &arm);
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        // armed: a reboot is refused
+        let out = v.handle(wall, GCS, &reboot);
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN),
+            MavResult::MAV_RESULT_FAILED
+        );
+    }
+
+    #[test]
+    fn parameters_carry_their_ardupilot_types() {
+        let mut v = boat();
+        let read = |v: &mut Vehicle, name: &str| {
+            v.handle(
+                Duration::ZERO,
+                GCS,
+                &Message::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+                    param_index: -1,
+                    target_system: 1,
+                    target_component: 1,
+                    param_id: name.into(),
+                }),
+            )
+        };
+        let out = read(&mut v, "SYSID_THISMAV");
+        let Some(Message::PARAM_VALUE(p)) = out.first() else {
+            panic!("{out:?}")
+        };
+        assert_eq!(p.param_type, MavParamType::MAV_PARAM_TYPE_INT16);
+        assert_eq!(p.param_value, 1.0);
+        assert!(
+            read(&mut v, "NO_SUCH_PARAM").is_empty(),
+            "no answer, as ArduPilot"
+        );
+        let list = v.handle(
+            Duration::ZERO,
+            GCS,
+            &Message::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+            }),
+        );
+        assert_eq!(list.len(), v.params().len());
+        assert!(list.len() >= 40);
+        // a set is answered with the value in force; WP_SPEED drives the boat
+        let set = |v: &mut Vehicle, name: &str, value: f32| {
+            v.handle(
+                Duration::ZERO,
+                GCS,
+                &Message::PARAM_SET(PARAM_SET_DATA {
+                    param_value: value,
+                    target_system: 1,
+                    target_component: 1,
+                    param_id: name.into(),
+                    param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+                }),
+            )
+        };
+        let out = set(&mut v, "WP_SPEED", 1.5);
+        assert!(matches!(&out[0], Message::PARAM_VALUE(p) if p.param_value == 1.5));
+        assert_eq!(v.cfg.wp_speed, 1.5);
+        let out = set(&mut v, "MODE1", 10.4);
+        assert!(matches!(&out[0], Message::PARAM_VALUE(p)
+            if p.param_value == 10.0 && p.param_type == MavParamType::MAV_PARAM_TYPE_INT8));
+        let out = set(&mut v, "WP_RADIUS", f32::NAN);
+        assert!(matches!(&out[0], Message::PARAM_VALUE(p) if p.param_value == 2.0));
+        assert!(set(&mut v, "NO_SUCH_PARAM", 1.0).is_empty());
     }
 }
