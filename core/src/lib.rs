@@ -22,6 +22,7 @@
 //! - [`guidance`]: from the flow (or LOS) to the desired force and moment `T_d`.
 //! - [`fitting`]: constant-thrust fitting (eqs 15-40, 54, 57) and the online quantiser.
 //! - [`sim`]: a closed-loop run as a plain value that can be stepped, copied and serialized.
+//! - [`harbour`]: seeded cluttered harbour scenes, the test and benchmark distribution.
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
 
@@ -32,6 +33,7 @@ pub mod error;
 pub mod fitting;
 pub mod flow;
 pub mod guidance;
+pub mod harbour;
 pub mod metrics;
 pub mod obstacle;
 pub mod planner;
