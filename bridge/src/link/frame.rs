@@ -148,6 +148,8 @@ pub fn encode(
 }
 
 /// What the receive path makes of one CRC-valid frame.
+// One per frame, moved once into the channel: boxing the message would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Decoded {
     /// A message of the dialect.
@@ -222,7 +224,7 @@ pub fn statustext_chunks(severity: MavSeverity, text: &str, id: u16) -> Vec<Mess
         out.push(one(&rest[..cut], id, out.len() as u8));
         rest = &rest[cut..];
     }
-    if text.len() % STATUSTEXT_CHUNK == 0 {
+    if text.len().is_multiple_of(STATUSTEXT_CHUNK) {
         out.push(one("", id, out.len() as u8));
     }
     out
