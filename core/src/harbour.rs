@@ -106,6 +106,9 @@ pub fn harbour_scene(seed: u64, cfg: &HarbourConfig) -> Scenario {
                 vessel: None,
                 planner: cfg.planner.clone(),
                 obstacles,
+                current: None,
+                target: None,
+                traffic: Vec::new(),
             };
         }
     }

@@ -23,6 +23,8 @@
 //! - [`fitting`]: constant-thrust fitting (eqs 15-40, 54, 57) and the online quantiser.
 //! - [`sim`]: a closed-loop run as a plain value that can be stepped, copied and serialized.
 //! - [`harbour`]: seeded cluttered harbour scenes, the test and benchmark distribution.
+//! - [`traffic`]: the moving harbour: current, the drifting person, traffic, intercept, COLREG
+//!   encounters, space-time clearance.
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
 
@@ -40,6 +42,7 @@ pub mod planner;
 pub mod scenario;
 pub mod sim;
 pub mod thrusters;
+pub mod traffic;
 pub mod vessel;
 
 pub use error::Error;

@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check_finite, check_positive, Error};
 use crate::obstacle::Superquadric;
+use crate::traffic::{CurrentSpec, TargetSpec, Traffic, TrafficSpec};
 use crate::Vec3;
 
 /// The planning space.
@@ -191,7 +192,9 @@ pub struct Scenario {
     pub name: String,
     /// Start `(x, y, z)`, m, NED.
     pub start: [f64; 3],
-    /// Goal `(x, y, z)`, m, NED.
+    /// Goal `(x, y, z)`, m, NED. May be left out when a `[target]` is given: the goal is then
+    /// the person's position at `t = 0` (and follows them).
+    #[serde(default = "missing_goal")]
     pub goal: [f64; 3],
     /// Vessel file (path, resolved by the caller relative to the scenario file), optional.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -202,20 +205,81 @@ pub struct Scenario {
     /// The obstacles, in file order (errors name their 0-based index).
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// A uniform current, `[current]` (see [`crate::traffic`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current: Option<CurrentSpec>,
+    /// The person in the water, `[target]`: the goal follows them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<TargetSpec>,
+    /// Moving vessels, `[[traffic]]`, numbered from 0 in file order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub traffic: Vec<TrafficSpec>,
+}
+
+/// The sentinel of a goal left out of the file (NaN, never a valid goal).
+fn missing_goal() -> [f64; 3] {
+    [f64::NAN; 3]
 }
 
 impl Scenario {
     /// Parses and validates a scenario; `origin` (a file name) prefixes error messages.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, Error> {
-        let s: Scenario = toml::from_str(text).map_err(|e| Error::Parse {
+        let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse {
             origin: origin.to_string(),
             message: toml_message(text, &e),
+        })?;
+        s.goal_from_target().map_err(|message| Error::Parse {
+            origin: origin.to_string(),
+            message,
         })?;
         s.validate().map_err(|e| Error::Parse {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
         Ok(s)
+    }
+
+    /// Fills a goal left out of the file from the `[target]`; refuses a goal that is neither
+    /// given nor implied, and one that contradicts the target.
+    fn goal_from_target(&mut self) -> Result<(), String> {
+        let given = !self.goal.iter().all(|g| g.is_nan());
+        match (&self.target, given) {
+            (None, false) => {
+                Err("missing `goal` (or a [target] whose position is the goal)".into())
+            }
+            (None, true) => Ok(()),
+            (Some(t), false) => {
+                self.goal = [t.position[0], t.position[1], 0.0];
+                Ok(())
+            }
+            (Some(t), true) => {
+                if (self.goal[0] - t.position[0]).abs() > 1e-9
+                    || (self.goal[1] - t.position[1]).abs() > 1e-9
+                {
+                    Err(format!(
+                        "goal {:?} differs from [target] position {:?}: the goal follows the \
+                         target, give one of them",
+                        self.goal, t.position
+                    ))
+                } else {
+                    Ok(())
+                }
+            }
+        }
+    }
+
+    /// The traffic, validated and ready to move (see [`crate::traffic::Traffic`]).
+    pub fn traffic(&self) -> Result<Vec<Traffic>, Error> {
+        self.traffic
+            .iter()
+            .enumerate()
+            .map(|(k, t)| t.build(k))
+            .collect()
+    }
+
+    /// The current's velocity, m/s `[north, east]` (zero without a `[current]`).
+    pub fn current_velocity(&self) -> [f64; 2] {
+        self.current.as_ref().map_or([0.0, 0.0], |c| c.velocity)
     }
 
     /// The scenario as TOML text.
@@ -259,6 +323,7 @@ impl Scenario {
             check_finite(|| format!("goal[{i}]"), self.goal[i])?;
         }
         self.planner.validate()?;
+        self.validate_moving()?;
         for (k, o) in self.obstacles.iter().enumerate() {
             for i in 0..3 {
                 check_finite(
@@ -294,6 +359,24 @@ impl Scenario {
             }
         }
         Ok(())
+    }
+}
+
+impl Scenario {
+    /// Checks `[current]`, `[target]` and every `[[traffic]]` entry.
+    fn validate_moving(&self) -> Result<(), Error> {
+        if let Some(c) = &self.current {
+            for i in 0..2 {
+                check_finite(|| format!("current.velocity[{i}]"), c.velocity[i])?;
+            }
+        }
+        if let Some(t) = &self.target {
+            for i in 0..2 {
+                check_finite(|| format!("target.position[{i}]"), t.position[i])?;
+                check_finite(|| format!("target.leeway[{i}]"), t.leeway[i])?;
+            }
+        }
+        self.traffic().map(|_| ())
     }
 }
 
@@ -390,5 +473,68 @@ mod tests {
         assert!(
             Scenario::from_toml_str(&format!("{MIN}[planner]\nmode = \"air\"\n"), "m").is_err()
         );
+    }
+
+    const MOVING: &str = r#"
+start = [0.0, 0.0, 0.0]
+[current]
+velocity = [0.0, 0.3]
+[target]
+position = [40.0, 10.0]
+leeway = [0.05, 0.0]
+[[traffic]]
+shape = "ferry"
+center = [20.0, 60.0, 0.0]
+axes = [6.0, 6.0, 3.0]
+exponents = [1.0, 1.0, 1.0]
+velocity = [0.0, -1.5]
+[[traffic]]
+center = [30.0, 0.0, 0.0]
+axes = [3.0, 3.0, 2.0]
+exponents = [1.0, 1.0, 1.0]
+waypoints = [[30.0, 20.0]]
+speed = 1.0
+"#;
+
+    #[test]
+    fn moving_harbour_keys_parse_and_the_goal_follows_the_target() {
+        let s = Scenario::from_toml_str(MOVING, "moving.toml").unwrap();
+        assert_eq!(s.goal, [40.0, 10.0, 0.0], "goal from the target");
+        assert_eq!(s.current_velocity(), [0.0, 0.3]);
+        let traffic = s.traffic().unwrap();
+        assert_eq!(traffic.len(), 2);
+        assert_eq!(traffic[0].position_at(2.0), [20.0, 57.0]);
+        assert_eq!(traffic[1].position_at(5.0), [30.0, 5.0]);
+        // The round trip keeps everything.
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "back.toml").unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn moving_harbour_errors_name_the_file_and_entry() {
+        let e = Scenario::from_toml_str("start = [0.0, 0.0, 0.0]\n", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("f.toml") && e.contains("missing `goal`"), "{e}");
+        let both = MOVING.replace("[current]", "goal = [1.0, 2.0, 0.0]\n[current]");
+        let e = Scenario::from_toml_str(&both, "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("differs from [target]"), "{e}");
+        let bad = MOVING.replace("speed = 1.0", "speed = 0.0");
+        let e = Scenario::from_toml_str(&bad, "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("f.toml") && e.contains("traffic 1 speed"), "{e}");
+        let both_motions = MOVING.replace("speed = 1.0", "speed = 1.0\nvelocity = [1.0, 0.0]");
+        let e = Scenario::from_toml_str(&both_motions, "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("traffic 1 motion"), "{e}");
+        let unknown = MOVING.replace("leeway", "leeeway");
+        let e = Scenario::from_toml_str(&unknown, "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 7"), "{e}");
     }
 }
