@@ -186,7 +186,19 @@ pub fn prepare_scenario(
     };
     let field = planned.field.clone();
     let clearance = Box::new(move |p: &Vec3| field.clearance(p));
-    let session = Session::new(scfg, mission, controller, Some(clearance));
+    let mut session = Session::new(scfg, mission, controller, Some(clearance));
+    session.note(
+        Duration::ZERO,
+        format!(
+            "plan {:?}: {} waypoints over {:.1} m to ({:.1}, {:.1}), min segment clearance {:.2} m",
+            scenario.name,
+            planned.waypoints.len(),
+            planned.plan.metrics.length,
+            goal.x,
+            goal.y,
+            planned.min_segment_clearance
+        ),
+    );
     let mut driver = DriverOptions::new(args.vehicle.clone());
     driver.gcs = args.gcs.clone();
     driver.rate_hz = args.rate;

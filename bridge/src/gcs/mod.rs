@@ -4,6 +4,8 @@
 //! - [`upload`]: the mission upload client, a pure steppable state machine (both request
 //!   messages, retries, timeouts).
 //! - [`command`]: `COMMAND_LONG` with retries and acks (arm, set mode), a pure state machine.
+//! - [`component`]: the bridge as its own MAVLink component (heartbeat, chunked STATUSTEXT)
+//!   and what an operator's messages mean (the operator wins).
 //! - [`vehicle`]: the vehicle as seen from the bridge: identity, link state, telemetry.
 //! - [`waypoints`]: path → waypoints whose segments stay clear of obstacles.
 //! - [`mission`]: mission items (waypoints, the home slot).
@@ -14,6 +16,7 @@
 //! - [`run`]: the async driver: links, routing to a ground station, heartbeat, progress.
 //! - [`harness`]: the simulated boat in-process on loopback (demo, tests, benches).
 pub mod command;
+pub mod component;
 pub mod harness;
 pub mod mission;
 pub mod plan;

@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA, STATUSTEXT_DATA,
+    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use serde::Serialize;
 use tokio::sync::watch;
@@ -17,10 +17,11 @@ use tokio::time::{Instant, MissedTickBehavior};
 
 use super::session::{Event, Session, SessionReport, TrackPoint};
 use super::upload::{MissionUpload, UploadConfig, UploadError, UploadStats, UploadStatus};
-use crate::link::{Link, LinkCounts, LinkError};
+use crate::link::signing::SigningKey;
+use crate::link::{Link, LinkCounts, LinkError, LinkOptions};
 
-/// Component id of the bridge's STATUSTEXT to a ground station (MAV_COMP_ID_ONBOARD_COMPUTER).
-pub const BRIDGE_COMPONENT_ID: u8 = 191;
+use super::component::BridgeComponent;
+pub use super::component::BRIDGE_COMPONENT_ID;
 
 /// How the driver runs.
 #[derive(Clone, Debug)]
@@ -42,6 +43,8 @@ pub struct DriverOptions {
     pub system_id: u8,
     /// The bridge's component id (MAV_COMP_ID_MISSIONPLANNER 190).
     pub component_id: u8,
+    /// MAVLink 2 signing of both links (the vehicle's is link 0, the ground station's link 1).
+    pub signing: Option<SigningKey>,
 }
 
 impl DriverOptions {
@@ -56,6 +59,7 @@ impl DriverOptions {
             print_events: true,
             system_id: 255,
             component_id: 190,
+            signing: None,
         }
     }
 }
@@ -135,16 +139,26 @@ fn heartbeat() -> MavMessage {
     })
 }
 
-fn statustext(e: &Event) -> MavMessage {
-    let mut text = e.text.clone();
-    text.insert_str(0, "bridge: ");
-    text.truncate(50);
-    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-        severity: e.severity(),
-        text: text.as_str().into(),
-        id: 0,
-        chunk_seq: 0,
-    })
+/// Opens `address` as link `link_id`, signed when `signing` is given.
+async fn open(
+    address: &str,
+    signing: &Option<SigningKey>,
+    link_id: u8,
+) -> Result<(Link, tokio::sync::mpsc::Receiver<crate::link::Incoming>), LinkError> {
+    let parsed: crate::link::Address = address.parse()?;
+    let options = LinkOptions {
+        signing: signing.clone(),
+        link_id,
+    };
+    Link::open_with(parsed, options).await
+}
+
+/// Waits for the next frame on an optional channel (forever when there is none).
+async fn next<T>(rx: &mut Option<tokio::sync::mpsc::Receiver<T>>) -> Option<T> {
+    match rx.as_mut() {
+        Some(rx) => rx.recv().await,
+        None => std::future::pending().await,
+    }
 }
 
 fn progress_bar(enabled: bool) -> ProgressBar {
@@ -167,14 +181,18 @@ pub async fn drive(
     opts: &DriverOptions,
     mut shutdown: Option<watch::Receiver<bool>>,
 ) -> Result<Outcome, LinkError> {
-    let (vehicle, mut vrx) = Link::open(&opts.vehicle).await?;
+    let (vehicle, mut vrx) = open(&opts.vehicle, &opts.signing, 0).await?;
     let (gcs, mut grx) = match &opts.gcs {
         Some(a) => {
-            let (l, rx) = Link::open(a).await?;
+            let (l, rx) = open(a, &opts.signing, 1).await?;
             (Some(l), Some(rx))
         }
         None => (None, None),
     };
+    // frames the dialect cannot decode are forwarded as they are, both ways
+    let mut vehicle_raw = vehicle.take_unparsed();
+    let mut gcs_raw = gcs.as_ref().and_then(Link::take_unparsed);
+    let mut component = BridgeComponent::new();
     let (sys, comp) = (opts.system_id, opts.component_id);
     let start = Instant::now();
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz.clamp(1.0, 1000.0));
@@ -222,6 +240,24 @@ pub async fn drive(
             }
             _ = beat.tick() => {
                 vehicle.send(sys, comp, &heartbeat()).await;
+                if let Some(g) = &gcs {
+                    let vsys = session.vehicle().identity.map_or(1, |i| i.system_id);
+                    g.send(vsys, BRIDGE_COMPONENT_ID, &component.heartbeat()).await;
+                }
+            }
+            Some(u) = next(&mut vehicle_raw) => {
+                if let Some(g) = &gcs {
+                    let s = u.header.system_id.min(255) as u8;
+                    if g.send_raw(s, u.header.component_id, &u.raw).await > 0 {
+                        routed.0 += 1;
+                    }
+                }
+            }
+            Some(u) = next(&mut gcs_raw) => {
+                let s = u.header.system_id.min(255) as u8;
+                if vehicle.send_raw(s, u.header.component_id, &u.raw).await > 0 {
+                    routed.1 += 1;
+                }
             }
             Some(inc) = vrx.recv() => {
                 out = session.on_message(now, &inc.header, &inc.message);
@@ -238,6 +274,8 @@ pub async fn drive(
                     None => std::future::pending().await,
                 }
             } => {
+                // the person at the ground station wins: the session reads what they decide
+                out = session.on_operator(now, &inc.message);
                 let s = inc.header.system_id.min(255) as u8;
                 if vehicle.send(s, inc.header.component_id, &inc.message).await > 0 {
                     routed.1 += 1;
@@ -262,7 +300,9 @@ pub async fn drive(
                     });
                 }
                 if let Some(g) = &gcs {
-                    g.send(vsys, BRIDGE_COMPONENT_ID, &statustext(e)).await;
+                    for m in component.statustext(e) {
+                        g.send(vsys, BRIDGE_COMPONENT_ID, &m).await;
+                    }
                 }
             }
             events.extend(new_events);
@@ -300,7 +340,7 @@ pub async fn upload_mission(
     cfg: UploadConfig,
 ) -> Result<(UploadStats, Duration), UploadError> {
     let start = Instant::now();
-    let mut up = MissionUpload::new(items, target.0, target.1, cfg);
+    let mut up = MissionUpload::new(items, target.0, target.1, cfg).from_system(own.0);
     for m in up.start(start.elapsed()) {
         link.send(own.0, own.1, &m).await;
     }

@@ -24,6 +24,7 @@ use rescue_core::Vec3;
 use serde::Serialize;
 
 use super::command::{CommandConfig, CommandRequest, CommandStatus};
+use super::component::{operator_action, OperatorAction};
 use super::mission::mission_items;
 use super::upload::{MissionUpload, UploadConfig, UploadStats, UploadStatus};
 use super::vehicle::{mode, LinkState, VehicleView, LINK_TIMEOUT};
@@ -259,6 +260,9 @@ enum Stage {
     Arm(Option<CommandRequest>, Duration),
     Mode(Option<CommandRequest>, Duration),
     Run,
+    /// A person at a ground station took control: the bridge sends nothing to the vehicle until
+    /// they start the mission again.
+    Operator,
     Lost,
     Resync(Duration),
     Finished,
@@ -273,6 +277,7 @@ impl Stage {
             Stage::Arm(..) => "arming",
             Stage::Mode(..) => "setting mode",
             Stage::Run => "running",
+            Stage::Operator => "operator in control",
             Stage::Lost => "link lost",
             Stage::Resync(_) => "resyncing",
             Stage::Finished => "finished",
@@ -301,6 +306,8 @@ pub struct Session {
     /// The link was lost in the middle of an upload: whatever the vehicle holds on its return
     /// was never acknowledged to us, so upload again.
     upload_cut: bool,
+    /// What the operator did to take control, and when, while they have it.
+    operator: Option<(String, Duration)>,
 }
 
 impl std::fmt::Debug for Session {
@@ -355,6 +362,7 @@ impl Session {
             output: None,
             run_since: Duration::ZERO,
             upload_cut: false,
+            operator: None,
         }
     }
 
@@ -460,7 +468,12 @@ impl Session {
         if self.finished() {
             return Vec::new();
         }
-        let out = self.stop_messages(now);
+        // the operator is in control: stopping the boat is theirs to do
+        let out = if self.operator.is_some() {
+            Vec::new()
+        } else {
+            self.stop_messages(now)
+        };
         self.finish(now, false, Some(why.to_string()));
         out
     }
@@ -503,7 +516,8 @@ impl Session {
         self.report.mission_items = items.len();
         self.report.uploads_started += 1;
         self.upload_cut = false;
-        let mut up = MissionUpload::new(items, sys, comp, self.cfg.upload);
+        let mut up =
+            MissionUpload::new(items, sys, comp, self.cfg.upload).from_system(self.cfg.own_system);
         let out = up.start(now);
         let n = up.items().len();
         self.event(now, false, format!("uploading {n} mission items"));
@@ -512,6 +526,10 @@ impl Session {
     }
 
     fn start_arm(&mut self, now: Duration) -> Vec<MavMessage> {
+        if self.operator.is_some() {
+            self.stage = Stage::Operator;
+            return Vec::new();
+        }
         if self.view.armed {
             return self.start_mode(now);
         }
@@ -764,6 +782,18 @@ impl Session {
                 self.view.reset_mission_state();
                 self.stage = Stage::Resync(now);
             }
+            Stage::Operator if heartbeat => {
+                // the operator started the run mode themselves (e.g. AUTO from the RC switch);
+                // heartbeats sent before their action may still be in flight
+                let since = self.operator.as_ref().map_or(now, |o| o.1);
+                if self.cfg.control == Control::Mission
+                    && now >= since + Duration::from_millis(1500)
+                    && self.view.custom_mode == self.run_mode()
+                    && self.view.armed
+                {
+                    out = self.operator_handed_back(now);
+                }
+            }
             _ => {}
         }
         out
@@ -877,7 +907,7 @@ impl Session {
         let link = self.view.link(now);
         let active = !matches!(
             self.stage,
-            Stage::WaitVehicle | Stage::Home(_) | Stage::Lost
+            Stage::WaitVehicle | Stage::Home(_) | Stage::Lost | Stage::Operator
         );
         if active && link == LinkState::Lost {
             self.report.link_losses += 1;
@@ -908,6 +938,90 @@ impl Session {
             _ => {}
         }
         out
+    }
+
+    /// Feeds one message a ground station sends to the vehicle through the bridge (see
+    /// [`super::component`]): the operator wins. Returns messages to send to the vehicle.
+    pub fn on_operator(&mut self, now: Duration, msg: &MavMessage) -> Vec<MavMessage> {
+        if self.finished() || self.view.identity.is_none() {
+            return Vec::new();
+        }
+        let Some(action) = operator_action(msg, self.target().0, self.run_mode()) else {
+            return Vec::new();
+        };
+        match action {
+            OperatorAction::TookControl(what) => {
+                self.operator_took_control(now, format!("operator: {what}"));
+                Vec::new()
+            }
+            OperatorAction::HandBack if self.operator.is_some() => self.operator_handed_back(now),
+            OperatorAction::HandBack => Vec::new(),
+            OperatorAction::ReplacedMission
+                if self.cfg.control == Control::Mission
+                    && self.cfg.until == Until::Arrived
+                    && self.report.uploaded =>
+            {
+                self.operator = Some(("operator: new mission".into(), now));
+                self.finish(
+                    now,
+                    false,
+                    Some(
+                        "the operator uploaded or cleared a mission: --until arrived can no \
+                         longer be met with the bridge's mission"
+                            .into(),
+                    ),
+                );
+                Vec::new()
+            }
+            OperatorAction::ReplacedMission => Vec::new(),
+        }
+    }
+
+    /// Adds an information event (shown on the terminal and sent to ground stations).
+    pub fn note(&mut self, now: Duration, text: impl Into<String>) {
+        self.event(now, false, text);
+    }
+
+    /// Whether a person at a ground station has control (the bridge commands nothing).
+    pub fn operator_in_control(&self) -> bool {
+        self.operator.is_some()
+    }
+
+    fn operator_took_control(&mut self, now: Duration, what: String) {
+        let active = matches!(
+            self.stage,
+            Stage::Arm(..) | Stage::Mode(..) | Stage::Run | Stage::Resync(_)
+        );
+        let first = self.operator.is_none();
+        self.operator = Some((what.clone(), now));
+        if active {
+            self.stage = Stage::Operator;
+        }
+        if first {
+            self.event(
+                now,
+                true,
+                format!(
+                    "{what}: the operator has control; the bridge stops commanding until the \
+                     mission is started again (MISSION_START or {})",
+                    mode::name(self.run_mode())
+                ),
+            );
+        }
+    }
+
+    fn operator_handed_back(&mut self, now: Duration) -> Vec<MavMessage> {
+        self.operator = None;
+        self.event(
+            now,
+            false,
+            "the operator started the mission again; resuming",
+        );
+        if matches!(self.stage, Stage::Operator) {
+            self.start_arm(now)
+        } else {
+            Vec::new()
+        }
     }
 
     fn step_resync(&mut self, now: Duration, since: Duration) -> Vec<MavMessage> {
@@ -963,12 +1077,13 @@ impl Session {
             .last_heartbeat
             .is_some_and(|t| t >= self.run_since + Duration::from_millis(500));
         if fresh && (self.view.custom_mode != self.run_mode() || !self.view.armed) {
-            self.event(
-                now,
-                true,
-                "vehicle left the run mode or disarmed; setting it again",
+            let what = format!(
+                "vehicle now {} and {} without the bridge asking",
+                mode::name(self.view.custom_mode),
+                if self.view.armed { "armed" } else { "disarmed" }
             );
-            return self.start_arm(now);
+            self.operator_took_control(now, what);
+            return Vec::new();
         }
         if self.cfg.control == Control::Mission {
             return Vec::new();
@@ -1228,11 +1343,27 @@ mod tests {
         secs: u64,
         mut script: impl FnMut(Duration, &mut FakeVehicle),
     ) {
-        for k in 0..secs * 10 {
-            let t = Duration::from_millis(100 * k);
+        run_from(s, v, goal, 0, secs, |t, _, v| {
             script(t, v);
+            Vec::new()
+        })
+    }
+
+    /// As [`run`], from second `from` on; `script` also sees the session and returns what it
+    /// sends to the vehicle (an operator's messages, through the bridge).
+    fn run_from(
+        s: &mut Session,
+        v: &mut FakeVehicle,
+        goal: [f64; 2],
+        from: u64,
+        secs: u64,
+        mut script: impl FnMut(Duration, &mut Session, &mut FakeVehicle) -> Vec<MavMessage>,
+    ) {
+        for k in from * 10..(from + secs) * 10 {
+            let t = Duration::from_millis(100 * k);
+            let mut to_vehicle = script(t, s, v);
             let mut inbox = v.step(t, goal);
-            let mut to_vehicle = s.on_tick(t);
+            to_vehicle.extend(s.on_tick(t));
             for _ in 0..50 {
                 for m in inbox.drain(..) {
                     to_vehicle.extend(s.on_message(t, &FakeVehicle::hdr(), &m));
@@ -1406,5 +1537,110 @@ mod tests {
             let zero = if rc { (1500, 1500) } else { (0, 0) };
             assert_eq!(last, zero, "stopped at the goal");
         }
+    }
+
+    fn operator_command(command: MavCmd, p1: f32, p2: f32) -> MavMessage {
+        MavMessage::COMMAND_LONG(mavlink::dialects::ardupilotmega::COMMAND_LONG_DATA {
+            command,
+            param1: p1,
+            param2: p2,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn the_operator_wins_hold_holds_until_the_mission_is_started_again() {
+        let goal = [300.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        v.auto_refusals = 0;
+        run(&mut s, &mut v, goal, 10, |_, _| {});
+        assert_eq!(s.progress(Duration::from_secs(10)).stage, "running");
+        // the operator sends HOLD through the bridge: the session reads it, the vehicle obeys
+        let hold = operator_command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, mode::HOLD as f32);
+        let mut sent_hold = false;
+        let mut commanded = 0;
+        run_from(&mut s, &mut v, goal, 10, 40, |t, s, v| {
+            if !sent_hold {
+                sent_hold = true;
+                let out = s.on_operator(t, &hold);
+                v.handle(&hold);
+                return out;
+            }
+            // nothing the bridge sends may change the mode or arm while the operator has it
+            let out = s.on_tick(t);
+            commanded += out.len();
+            for m in &out {
+                v.handle(m);
+            }
+            Vec::new()
+        });
+        assert_eq!(commanded, 0, "the bridge kept commanding");
+        assert_eq!(v.mode, mode::HOLD, "HOLD must hold");
+        assert!(!s.finished() && s.operator_in_control());
+        assert_eq!(
+            s.progress(Duration::from_secs(50)).stage,
+            "operator in control"
+        );
+        let events: Vec<String> = s.take_events().into_iter().map(|e| e.text).collect();
+        assert!(
+            events
+                .iter()
+                .any(|e| e.contains("operator: HOLD") && e.contains("stops commanding")),
+            "{events:?}"
+        );
+        // MISSION_START hands back: the bridge sets AUTO again and the boat arrives
+        let start = operator_command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0);
+        let mut started = false;
+        run_from(&mut s, &mut v, goal, 50, 60, |t, s, _| {
+            if started {
+                return Vec::new();
+            }
+            started = true;
+            s.on_operator(t, &start)
+        });
+        assert!(
+            s.report().until_met && s.report().arrived,
+            "{:?}",
+            s.report()
+        );
+    }
+
+    #[test]
+    fn a_mode_change_not_asked_by_the_bridge_is_the_operator_s_and_a_new_mission_ends_the_run() {
+        let goal = [300.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        v.auto_refusals = 0;
+        run(&mut s, &mut v, goal, 10, |_, _| {});
+        // the RC switch (no message through the bridge): the heartbeat says MANUAL
+        run_from(&mut s, &mut v, goal, 10, 10, |t, _, v| {
+            if t == Duration::from_secs(10) {
+                v.mode = mode::MANUAL;
+            }
+            Vec::new()
+        });
+        assert_eq!(v.mode, mode::MANUAL, "not set back to AUTO");
+        assert!(s.operator_in_control());
+        // the operator uploads another mission: the bridge's goal is out of reach
+        let count =
+            MavMessage::MISSION_COUNT(mavlink::dialects::ardupilotmega::MISSION_COUNT_DATA {
+                count: 2,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            });
+        assert!(s.on_operator(Duration::from_secs(21), &count).is_empty());
+        assert!(s.finished() && !s.report().until_met);
+        assert!(s
+            .report()
+            .failure
+            .as_deref()
+            .unwrap()
+            .contains("can no longer be met"));
+        // the end of the run sends no HOLD over the operator's head
+        assert!(s.abort(Duration::from_secs(22), "timeout").is_empty());
     }
 }

@@ -116,6 +116,8 @@ pub struct UploadStats {
     /// Re-sends of the last item while waiting for the vehicle's `MISSION_ACK` (also counted in
     /// `items_sent`).
     pub last_item_resends: u32,
+    /// `MISSION_ACK` DENIED to a count (the vehicle was busy with another uploader).
+    pub denied: u32,
 }
 
 /// A mission upload to one vehicle: a value you step with messages and clock ticks.
@@ -135,6 +137,9 @@ pub struct MissionUpload {
     /// Re-sends of the last item in the current round.
     last_item_resends: u32,
     stats: UploadStats,
+    /// Our system id: requests and acks addressed to another system (another uploader's
+    /// transfer on the same vehicle) are not ours. None: every one is.
+    own_system: Option<u8>,
 }
 
 /// Where the current round stands, which decides what a silence means.
@@ -176,7 +181,14 @@ impl MissionUpload {
             sent: vec![false; n],
             last_item_resends: 0,
             stats: UploadStats::default(),
+            own_system: None,
         }
+    }
+
+    /// Answers only requests and acks addressed to `system` (or to every system, 0).
+    pub fn from_system(mut self, system: u8) -> Self {
+        self.own_system = Some(system);
+        self
     }
 
     /// The items being uploaded, with their final `seq`.
@@ -255,6 +267,15 @@ impl MissionUpload {
         {
             return Vec::new();
         }
+        let to = match msg {
+            MavMessage::MISSION_REQUEST_INT(r) => r.target_system,
+            MavMessage::MISSION_REQUEST(r) => r.target_system,
+            MavMessage::MISSION_ACK(a) => a.target_system,
+            _ => 0,
+        };
+        if self.own_system.is_some_and(|own| to != 0 && to != own) {
+            return Vec::new(); // another uploader's transfer
+        }
         let (seq, mission_type) = match msg {
             MavMessage::MISSION_REQUEST_INT(r) => (r.seq, r.mission_type),
             MavMessage::MISSION_REQUEST(r) => (r.seq, r.mission_type),
@@ -300,6 +321,13 @@ impl MissionUpload {
             // INVALID_SEQUENCE and carries on with the transfer.
             MavMissionResult::MAV_MISSION_INVALID_SEQUENCE => {
                 self.stats.sequence_acks += 1;
+                Vec::new()
+            }
+            // DENIED to a count: the vehicle is busy with another uploader's transfer (ArduPilot
+            // refuses a second link's upload while one runs). Not a verdict on the mission:
+            // the count goes out again after `retry_interval` (a restart, within the limit).
+            MavMissionResult::MAV_MISSION_DENIED if self.phase() == Phase::Counted => {
+                self.stats.denied += 1;
                 Vec::new()
             }
             // The vehicle gave up on a silent transfer: start over.

@@ -450,8 +450,18 @@ impl MissionServer {
         // A count always starts something new (ArduPilot and PX4 alike): even with the same
         // number of items it may be another mission, so it is never answered with the old ACK.
         self.completed = None;
-        if let State::Receiving { partner, .. } = self.state {
-            if partner != from {
+        if let State::Receiving {
+            partner,
+            last_heard,
+            ..
+        } = self.state
+        {
+            // Another uploader is refused while the transfer is alive. One whose partner has
+            // not answered two requests (a stray MISSION_COUNT from a peer that then went
+            // silent) gives way at once, instead of blocking the real ground station until the
+            // 8 s timeout: a departure from ArduPilot, which waits out the timeout.
+            let stale = now.saturating_sub(last_heard) >= 2 * self.config.retry;
+            if partner != from && !stale {
                 out.messages.push(self.ack(
                     from,
                     MavMissionResult::MAV_MISSION_DENIED,
@@ -459,7 +469,7 @@ impl MissionServer {
                 ));
                 return;
             }
-            // The same uploader starts over.
+            // The same uploader starts over, or a new one takes over a dead transfer.
             out.event = Some(MissionEvent::UploadCancelled);
         }
         if m.count == 0 {
@@ -1185,5 +1195,36 @@ mod tests {
             let r = s.handle(ms(3), OTHER, &count(2));
             assert!(r.messages.iter().any(|m| requested_seq(m) == Some(0)));
         }
+    }
+
+    #[test]
+    fn a_stray_count_gives_way_to_the_real_uploader_after_two_retries() {
+        let mut s = server(RequestStyle::Int);
+        // a stray peer counts and goes silent
+        s.handle(ms(0), OTHER, &count(5));
+        let r = s.handle(ms(500), GCS, &count(3));
+        assert_eq!(
+            r.messages.iter().find_map(ack_of),
+            Some(MavMissionResult::MAV_MISSION_DENIED),
+            "a live transfer is not taken over"
+        );
+        let r = s.handle(ms(2000), GCS, &count(3));
+        assert_eq!(r.event, Some(MissionEvent::UploadCancelled));
+        assert_eq!(r.messages.iter().find_map(requested_seq), Some(0));
+        assert_eq!(
+            upload_continue(&mut s, 3),
+            MavMissionResult::MAV_MISSION_ACCEPTED
+        );
+    }
+
+    /// Answers the requests of an upload already started by GCS until its ACK.
+    fn upload_continue(s: &mut MissionServer, n: u16) -> MavMissionResult {
+        for seq in 0..n {
+            let r = s.handle(ms(2100 + u64::from(seq)), GCS, &item(seq));
+            if let Some(a) = r.messages.iter().find_map(ack_of) {
+                return a;
+            }
+        }
+        panic!("no ACK");
     }
 }
