@@ -104,10 +104,10 @@
       <Real start="0.02" unit="s" min="0"/></ScalarVariable>
 
     <!-- index 17 --><ScalarVariable name="goal_x" valueReference="50" causality="input" variability="continuous"
-      description="Goal, north; changing it retargets the planner mid-run (default: the scenario's goal)">
+      description="Goal, north; a change of 1 mm or more retargets at the next step (default: the scenario's goal). At the start the boat holds station (arrived); inside an obstacle it holds until the goal is moved out">
       <Real start="40" unit="m"/></ScalarVariable>
     <!-- index 18 --><ScalarVariable name="goal_y" valueReference="51" causality="input" variability="continuous"
-      description="Goal, east; changing it retargets the planner mid-run (default: the scenario's goal)">
+      description="Goal, east; a change of 1 mm or more retargets at the next step (default: the scenario's goal). At the start the boat holds station (arrived); inside an obstacle it holds until the goal is moved out">
       <Real start="40" unit="m"/></ScalarVariable>
     <!-- index 19 --><ScalarVariable name="current_x" valueReference="52" causality="input" variability="continuous"
       description="Water current, north component">

@@ -10,7 +10,7 @@
 
 use crate::fmi::{Func, State, Status, StatusKind};
 use crate::logger::{LogSink, Logger};
-use crate::model::{self, Base, Inputs, Overrides, Resources, VarKey};
+use crate::model::{self, Base, GoalIssue, Inputs, Overrides, Resources, VarKey};
 use crate::variables::{self, Causality, Var, VarType, Variable, MAX_THRUSTERS};
 use rescue_core::sim::{SimOutputs, Simulation};
 use serde::{Deserialize, Serialize};
@@ -20,6 +20,22 @@ const TIME_TOLERANCE: f64 = 1e-9;
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= TIME_TOLERANCE * a.abs().max(b.abs()).max(1.0)
+}
+
+/// Changes of the goal input (`goal_x`, `goal_y`) smaller than this, m, are not a new goal:
+/// the simulation keeps heading for the goal it was last given until the input has moved at
+/// least this far from it (in the water plane). One retarget at most per communication step.
+pub const GOAL_TOLERANCE: f64 = 1e-3;
+
+/// The boat holds station instead of heading for the goal input: at the start when the
+/// simulation was built with a goal at the start or inside an obstacle, or where it was when
+/// the goal moved into an obstacle. The simulation's goal is `at` meanwhile.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Hold {
+    /// Where the boat holds `[x, y]`, m.
+    at: [f64; 2],
+    /// The goal input counts as reached (a goal at the start), for the `arrived` output.
+    arrived: bool,
 }
 
 /// Everything an FMU state holds: the model's whole state, serializable.
@@ -41,6 +57,11 @@ pub struct ModelData {
     terminate_requested: bool,
     /// The heading the simulation started with (along the flow unless `psi0` was set), rad.
     initial_heading: Option<f64>,
+    /// The goal the simulation was last given from the inputs `[x, y]`, m (see
+    /// [`GOAL_TOLERANCE`]).
+    goal_applied: Option<[f64; 2]>,
+    /// Holding station instead of heading for `goal_applied`.
+    hold: Option<Hold>,
 }
 
 impl ModelData {
@@ -65,6 +86,8 @@ impl ModelData {
             last_successful_time: 0.0,
             terminate_requested: false,
             initial_heading: None,
+            goal_applied: None,
+            hold: None,
         }
     }
 
@@ -267,14 +290,27 @@ impl Instance {
         }))
     }
 
-    /// fmi2ExitInitializationMode: builds the simulation from the parameters.
+    /// fmi2ExitInitializationMode: builds the simulation from the parameters. fmi2Warning
+    /// (logged) when the goal lies inside an obstacle: the boat holds until it is moved out.
     pub fn exit_initialization_mode(&mut self) -> Status {
         let f = Func::ExitInitializationMode;
-        Self::done(self.enter(f).and_then(|()| {
+        let status = Self::done(self.enter(f).and_then(|()| {
             self.ensure_sim(f)?;
             self.data.state = State::StepComplete;
             Ok(())
-        }))
+        }));
+        match status {
+            Status::Ok => self.holding_unreachable(),
+            other => other,
+        }
+    }
+
+    /// fmi2Warning while the boat holds because the goal cannot be reached, else fmi2OK.
+    fn holding_unreachable(&self) -> Status {
+        match &self.data.hold {
+            Some(h) if !h.arrived => Status::Warning,
+            _ => Status::Ok,
+        }
     }
 
     /// fmi2Terminate.
@@ -307,9 +343,19 @@ impl Instance {
             return Err(self.error(f, &why));
         };
         let origin = base.scenario_origin.clone();
-        let built = model::build_config(base, &self.data.overrides, self.data.inputs.goal)
-            .and_then(|config| Simulation::new(config).map_err(|e| e.to_string()));
-        let sim = built.map_err(|e| self.error(f, &format!("cannot build the simulation: {e}")))?;
+        let goal = Self::effective_goal(&self.data);
+        let built = model::build_config(base, &self.data.overrides, Some(goal)).and_then(
+            |(config, issue)| {
+                let start = [config.scenario.start[0], config.scenario.start[1]];
+                Ok((
+                    Simulation::new(config).map_err(|e| e.to_string())?,
+                    issue,
+                    start,
+                ))
+            },
+        );
+        let (sim, issue, start) =
+            built.map_err(|e| self.error(f, &format!("cannot build the simulation: {e}")))?;
         let outputs = sim.outputs();
         if outputs.thrust.len() > MAX_THRUSTERS {
             let msg = format!(
@@ -320,10 +366,35 @@ impl Instance {
         }
         self.logger
             .event(|| format!("simulation built from {origin}"));
+        let at = format!("({:.3}, {:.3}) m", start[0], start[1]);
+        self.data.hold = match issue {
+            None => None,
+            Some(GoalIssue::AtStart) => {
+                self.logger
+                    .event(|| format!("the goal is the start {at}: holding station there"));
+                Some(Hold {
+                    at: start,
+                    arrived: true,
+                })
+            }
+            Some(GoalIssue::Unreachable(why)) => {
+                self.logger.log(
+                    Status::Warning,
+                    &format!(
+                        "{}: {why}; the boat holds at {at} until the goal is moved out",
+                        f.name()
+                    ),
+                );
+                Some(Hold {
+                    at: start,
+                    arrived: false,
+                })
+            }
+        };
+        self.data.goal_applied = Some(goal);
         self.data.initial_heading = Some(outputs.state.eta[2]);
         self.data.sim = Some(sim);
         self.data.sim_dirty = false;
-        self.data.inputs.goal_pending = false;
         self.outputs = Some(outputs);
         Ok(())
     }
@@ -412,7 +483,6 @@ impl Instance {
 
     fn apply(&mut self, var: Var, value: Value<'_>) -> Result<(), String> {
         let d = &mut self.data;
-        let running = d.state == State::StepComplete;
         match (var, value) {
             (Var::Scenario | Var::Vessel, Value::Str(s)) => {
                 let (scenario, vessel) = if var == Var::Scenario {
@@ -458,9 +528,9 @@ impl Instance {
                 goal[usize::from(var == Var::GoalY)] = x;
                 if d.inputs.goal != Some(goal) {
                     d.inputs.goal = Some(goal);
-                    if running {
-                        d.inputs.goal_pending = true;
-                    } else {
+                    // Before the run the goal sets the initial heading; in it, fmi2DoStep
+                    // takes it (GOAL_TOLERANCE).
+                    if d.state != State::StepComplete {
                         d.sim_dirty = true;
                     }
                 }
@@ -557,7 +627,12 @@ impl Instance {
     fn real_value(&self, v: &Variable) -> Option<f64> {
         let d = &self.data;
         if v.causality == Causality::Output {
-            return model::output_real(self.outputs.as_ref()?, v.var);
+            let out = self.outputs.as_ref()?;
+            if let (Var::DistanceToGoal, Some(_), Some(g)) = (v.var, &d.hold, d.goal_applied) {
+                // Holding: the distance to the goal input, not to where the boat holds.
+                return Some((out.state.eta[0] - g[0]).hypot(out.state.eta[1] - g[1]));
+            }
+            return model::output_real(out, v.var);
         }
         Some(match v.var {
             Var::GoalX => Self::effective_goal(d)[0],
@@ -604,7 +679,10 @@ impl Instance {
     }
 
     fn bool_value(&self, v: &Variable) -> Option<bool> {
-        model::output_bool(self.outputs.as_ref()?, v.var)
+        match (v.var, &self.data.hold) {
+            (Var::Arrived, Some(h)) => Some(h.arrived),
+            _ => model::output_bool(self.outputs.as_ref()?, v.var),
+        }
     }
 
     fn string_value(&self, v: &Variable) -> Option<String> {
@@ -700,10 +778,84 @@ impl Instance {
         )
     }
 
-    /// fmi2DoStep: advances from `t` by `h` seconds.
+    /// The `arrived` output: the simulation's, or the hold's while holding.
+    fn arrived(&self) -> bool {
+        match (&self.data.hold, &self.outputs) {
+            (Some(h), _) => h.arrived,
+            (None, Some(out)) => out.arrived,
+            (None, None) => false,
+        }
+    }
+
+    /// The goal to hand to the simulation for the step from `t` (`None`: it keeps its own), and
+    /// the step's status.
+    ///
+    /// The goal input is taken when it has moved at least [`GOAL_TOLERANCE`] from the goal last
+    /// taken (once per step at most, logged as `retargeted to goal (x, y) m`). While the goal
+    /// lies inside an obstacle the boat holds where it was when the goal moved there (fmi2Warning
+    /// and a log line on each such change of goal), and sets off once it is moved out.
+    fn take_goal(&mut self, t: f64) -> (Option<[f64; 2]>, Status) {
+        let requested = Self::effective_goal(&self.data);
+        let d = &mut self.data;
+        let changed = d
+            .goal_applied
+            .is_none_or(|g| (requested[0] - g[0]).hypot(requested[1] - g[1]) >= GOAL_TOLERANCE);
+        if !changed && d.hold.is_none() {
+            return (None, Status::Ok);
+        }
+        let goal = match d.goal_applied {
+            Some(g) if !changed => g,
+            _ => requested,
+        };
+        d.goal_applied = Some(goal);
+        let Some(sim) = d.sim.as_ref() else {
+            return (None, Status::Ok);
+        };
+        match model::goal_problem(sim.flow(), goal) {
+            None => {
+                d.hold = None;
+                if changed {
+                    self.logger.event(|| {
+                        format!(
+                            "t = {t:.3} s: retargeted to goal ({:.3}, {:.3}) m",
+                            goal[0], goal[1]
+                        )
+                    });
+                }
+                (Some(goal), Status::Ok)
+            }
+            Some(why) => {
+                let held = match &d.hold {
+                    Some(h) if !h.arrived => Some(h.at),
+                    _ => None,
+                };
+                let boat = self
+                    .outputs
+                    .as_ref()
+                    .map_or(goal, |o| [o.state.eta[0], o.state.eta[1]]);
+                let at = held.unwrap_or(boat);
+                d.hold = Some(Hold { at, arrived: false });
+                if changed || held.is_none() {
+                    self.logger.log(
+                        Status::Warning,
+                        &format!(
+                            "fmi2DoStep: t = {t:.3} s: {why}; the boat holds at ({:.3}, {:.3}) m until the goal is moved out",
+                            at[0], at[1]
+                        ),
+                    );
+                    (Some(at), Status::Warning)
+                } else {
+                    (Some(at), Status::Ok)
+                }
+            }
+        }
+    }
+
+    /// fmi2DoStep: advances from `t` by `h` seconds. fmi2Warning (logged) on the step at
+    /// which the goal moves into an obstacle.
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
         let f = Func::DoStep;
-        Self::done(self.enter(f).and_then(|()| {
+        let step = self.enter(f).and_then(|()| {
             let now = self.data.time;
             if !t.is_finite() || !close(t, now) {
                 let msg = format!("currentCommunicationPoint = {t:.17} but the FMU is at t = {now:.17}");
@@ -719,52 +871,41 @@ impl Instance {
                     return Err(self.error(f, &msg));
                 }
             }
+            let was_arrived = self.arrived();
+            let (goal, status) = self.take_goal(t);
             let Some(sim) = self.data.sim.as_mut() else {
                 return Err(self.error(f, "no simulation (internal)"));
             };
-            let inputs = self.data.inputs.sim_inputs(sim.config().control);
-            // A new goal must be reachable; the core's flow field would accept any point.
-            let goal_problem = inputs.goal.and_then(|g| model::goal_problem(sim.flow(), g));
+            let inputs = self.data.inputs.sim_inputs(sim.config().control, goal);
             // The simulation fails only before it advances (bad inputs), and a state that
             // overflowed cannot be continued: either way the outputs stay at time t.
             let before = self.outputs.take();
-            let result = match goal_problem {
-                Some(p) => Err(p),
-                None => match sim.step(h, &inputs) {
-                    Ok(out) if model::outputs_finite(&out) => Ok(out),
-                    Ok(out) => Err(format!(
-                        "the boat's state became non-finite (eta = {:?}, nu = {:?}): the inputs drive it out of range",
-                        out.state.eta, out.state.nu
-                    )),
-                    Err(e) => Err(e.to_string()),
-                },
+            let result = match sim.step(h, &inputs) {
+                Ok(out) if model::outputs_finite(&out) => Ok(out),
+                Ok(out) => Err(format!(
+                    "the boat's state became non-finite (eta = {:?}, nu = {:?}): the inputs drive it out of range",
+                    out.state.eta, out.state.nu
+                )),
+                Err(e) => Err(e.to_string()),
             };
             match result {
                 Ok(out) => {
-                    if inputs.goal.is_some() {
-                        self.data.inputs.goal_pending = false;
-                        let g = self.data.inputs.goal;
-                        self.logger
-                            .event(|| format!("t = {next}: retargeted to goal {g:?}"));
-                    }
-                    let (was_arrived, was_collided) =
-                        before.map_or((false, false), |o| (o.arrived, o.collided));
-                    if out.arrived && !was_arrived {
-                        let d = out.distance_to_goal;
+                    let was_collided = before.is_some_and(|o| o.collided);
+                    let (d, collided, c) = (out.distance_to_goal, out.collided, out.clearance);
+                    self.outputs = Some(out);
+                    if self.arrived() && !was_arrived {
                         self.logger
                             .event(|| format!("t = {next}: arrived ({d:.3} m from the goal)"));
                     }
-                    if out.collided && !was_collided {
-                        let c = out.clearance;
+                    if collided && !was_collided {
                         self.logger.log(
                             Status::Warning,
                             &format!("fmi2DoStep: t = {next}: the boat is inside an obstacle (clearance {c:.3} m)"),
                         );
                     }
-                    self.outputs = Some(out);
                     self.data.time = next;
                     self.data.last_successful_time = next;
-                    Ok(())
+                    Ok(status)
                 }
                 Err(why) => {
                     self.outputs = before;
@@ -780,7 +921,11 @@ impl Instance {
                     Err(Status::Discard)
                 }
             }
-        }))
+        });
+        match step {
+            Ok(status) => status,
+            Err(status) => status,
+        }
     }
 
     /// fmi2CancelStep: steps are synchronous, so there is never one to cancel.

@@ -5,9 +5,12 @@
 //! reading a parameter always answers the value the simulation uses.
 
 use crate::variables::Var;
+use rescue_core::error::Error;
+use rescue_core::flow::{FlowField, FlowMemo};
 use rescue_core::scenario::{Mode, Scenario};
 use rescue_core::sim::{ControlMode, SimConfig, SimInputs, SimOutputs};
 use rescue_core::vessel::{VesselParams, VesselState};
+use rescue_core::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -287,12 +290,48 @@ pub fn base_goal(config: &SimConfig) -> [f64; 2] {
     [config.scenario.goal[0], config.scenario.goal[1]]
 }
 
-/// The configuration of the simulation: the loaded base with every override applied.
+/// Why the requested goal cannot be the simulation's goal when it is built; the boat then holds
+/// station at its start (see [`build_config`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum GoalIssue {
+    /// The goal is the start: the boat holds station there and has arrived.
+    AtStart,
+    /// The goal lies inside an obstacle (the message names it): the boat holds, not arrived.
+    Unreachable(String),
+}
+
+/// The heading the simulation takes at the start of `config` when the goal is `target`: along
+/// the flow there, as [`rescue_core::sim::Simulation::new`] does; `None` where the flow
+/// vanishes (the target is the start).
+fn heading_towards(config: &SimConfig, target: [f64; 2]) -> Option<f64> {
+    let mut planner = config.scenario.planner.clone();
+    planner.mode = Mode::Surface;
+    let flow = FlowField::new(
+        config.scenario.superquadrics(),
+        Vec3::new(target[0], target[1], 0.0),
+        &planner,
+    )
+    .ok()?;
+    let s = config.scenario.start;
+    let v = flow.velocity(&Vec3::new(s[0], s[1], 0.0), &mut FlowMemo::default());
+    (v.x.hypot(v.y) > 1e-12).then(|| v.y.atan2(v.x))
+}
+
+/// The configuration of the simulation: the loaded base with every override applied, heading
+/// for `goal` (`None`: the scenario's).
+///
+/// Any goal is accepted. A goal the scenario could not start with (at the start, or inside an
+/// obstacle) comes back as a [`GoalIssue`]: the configuration then carries a stand-in goal
+/// that passes the scenario's checks (the scenario file's own goal, else a point near the
+/// start), the initial heading is the one the requested goal gives (else the scenario's goal;
+/// north if neither has a flow at the start), and the caller holds the boat at the start
+/// until the goal can be taken. Everything else that is wrong (a start inside an obstacle,
+/// bad parameters) is an error.
 pub fn build_config(
     base: &Base,
     o: &Overrides,
     goal: Option<[f64; 2]>,
-) -> Result<SimConfig, String> {
+) -> Result<(SimConfig, Option<GoalIssue>), String> {
     let mut config = base.config.clone();
     config.control = match o.control_mode {
         0 => ControlMode::Boat,
@@ -315,24 +354,56 @@ pub fn build_config(
             .filter(|l| *l >= 1)
             .ok_or_else(|| format!("levels = {levels}: must be at least 1"))?;
     }
-    if let Some(g) = goal {
-        config.scenario.goal[0] = g[0];
-        config.scenario.goal[1] = g[1];
+    let scenario_goal = base_goal(&base.config);
+    let requested = goal.unwrap_or(scenario_goal);
+    config.scenario.goal[..2].copy_from_slice(&requested);
+    let bad = |e: &dyn std::fmt::Display| format!("scenario ({}): {e}", base.scenario_origin);
+    let issue = match config.scenario.validate() {
+        Ok(()) => return Ok((config, None)),
+        Err(Error::GoalIsStart(_)) => GoalIssue::AtStart,
+        Err(Error::InsideObstacle {
+            which,
+            index,
+            label,
+            f,
+            ..
+        }) if which == "goal" => GoalIssue::Unreachable(inside(requested, index, &label, f)),
+        Err(e) => return Err(bad(&e)),
+    };
+    if config.initial_heading.is_none() {
+        config.initial_heading = Some(
+            heading_towards(&config, requested)
+                .or_else(|| heading_towards(&config, scenario_goal))
+                .unwrap_or(0.0),
+        );
     }
-    config
-        .scenario
-        .validate()
-        .map_err(|e| format!("scenario ({}): {e}", base.scenario_origin))?;
-    Ok(config)
+    let s = config.scenario.start;
+    let ring = (0..16).map(|k| {
+        let (r, a) = (
+            if k < 8 { 1.0 } else { 5.0 },
+            f64::from(k) * std::f64::consts::FRAC_PI_4,
+        );
+        [s[0] + r * a.cos(), s[1] + r * a.sin()]
+    });
+    let mut last = None;
+    for stand_in in std::iter::once(scenario_goal).chain(ring) {
+        config.scenario.goal[..2].copy_from_slice(&stand_in);
+        match config.scenario.validate() {
+            Ok(()) => return Ok((config, Some(issue))),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(bad(&format!(
+        "no stand-in goal near the start passes the scenario's checks ({})",
+        last.map_or_else(String::new, |e| e.to_string())
+    )))
 }
 
 /// The current inputs of the FMU.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Inputs {
-    /// `goal_x`, `goal_y` once set (m); `None` = the scenario's goal.
+    /// `goal_x`, `goal_y` as last set (m); `None` = the scenario's goal.
     pub goal: Option<[f64; 2]>,
-    /// A goal set since the last step, to hand to the simulation.
-    pub goal_pending: bool,
     /// `current_x`, `current_y`, m/s.
     pub current: [f64; 2],
     /// `disturbance_X`, `_Y` (N), `_N` (N·m).
@@ -342,11 +413,11 @@ pub struct Inputs {
 }
 
 impl Inputs {
-    /// The inputs of one step of the simulation.
-    pub fn sim_inputs(&self, control: ControlMode) -> SimInputs {
+    /// The inputs of one step of the simulation, handing it `goal` (`None`: keep its goal).
+    pub fn sim_inputs(&self, control: ControlMode, goal: Option<[f64; 2]>) -> SimInputs {
         let m = self.measured;
         SimInputs {
-            goal: if self.goal_pending { self.goal } else { None },
+            goal,
             current: self.current,
             disturbance: self.disturbance,
             measured: match control {
@@ -360,18 +431,20 @@ impl Inputs {
     }
 }
 
+fn inside(goal: [f64; 2], index: usize, label: &str, f: f64) -> String {
+    format!(
+        "goal ({:.3}, {:.3}) m lies inside obstacle {index} ({label}): F = {f:.6} < 1",
+        goal[0], goal[1]
+    )
+}
+
 /// Why `goal` cannot be a goal in `flow`'s scene (inside an obstacle, as
 /// [`Scenario::validate`] has it), if it cannot.
-pub fn goal_problem(flow: &rescue_core::flow::FlowField, goal: [f64; 2]) -> Option<String> {
-    let p = rescue_core::Vec3::new(goal[0], goal[1], 0.0);
+pub fn goal_problem(flow: &FlowField, goal: [f64; 2]) -> Option<String> {
+    let p = Vec3::new(goal[0], goal[1], 0.0);
     flow.obstacles().iter().enumerate().find_map(|(k, o)| {
         let f = o.value(&p);
-        (f < 1.0 - 1e-9).then(|| {
-            format!(
-                "goal ({}, {}) lies inside obstacle {k} ({}): F = {f:.6} < 1",
-                goal[0], goal[1], o.label
-            )
-        })
+        (f < 1.0 - 1e-9).then(|| inside(goal, k, &o.label, f))
     })
 }
 
@@ -459,7 +532,8 @@ mod tests {
         let mut o = Overrides::default();
         o.set_real(VarKey::Rho0, 3.0);
         o.set_real(VarKey::Y0, -1.0);
-        let c = build_config(&base, &o, Some([20.0, 6.0])).unwrap();
+        let (c, issue) = build_config(&base, &o, Some([20.0, 6.0])).unwrap();
+        assert_eq!(issue, None);
         assert_eq!(c.scenario.planner.rho0, 3.0);
         assert_eq!(c.scenario.start[1], -1.0);
         assert_eq!(c.scenario.goal[..2], [20.0, 6.0]);

@@ -6,6 +6,7 @@ The FMU is at $RESCUE_FMU (default target/fmu/RescueBoat.fmu, made by
 """
 
 import csv
+import importlib.util
 import json
 import math
 import os
@@ -253,3 +254,84 @@ def test_reset_and_run_again(md, unzipped, vrs):
     assert advance(fmu, vrs, 0.0, 200) == first
     fmu.terminate()
     fmu.freeInstance()
+
+
+def load_follower():
+    spec = importlib.util.spec_from_file_location("follower", ROOT / "fmu" / "examples" / "follower.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("follower_start", [(-6.0, 4.0), (0.0, 0.0)])
+def test_follower_example_chases_the_leader(follower_start):
+    # (0, 0) is the leader's start: the follower's goal is its own start at initialization.
+    r = load_follower().run(FMU, stop=150.0, h=H, follower_start=follower_start)
+    for name, statuses in r["statuses"].items():
+        assert len(statuses) == 1 + 1500
+        assert set(statuses) == {0}, f"{name}: statuses {sorted(set(statuses))}; log {r['log'][-5:]}"
+    t, lx, ly, fx, fy, gap, gx, gy = r["rows"][-1]
+    assert math.hypot(lx - 40.0, ly - 40.0) <= 0.5 + 1e-9, "the leader arrives at (40, 40)"
+    assert gap <= 2.0, f"the follower ended {gap} m from the leader"
+    assert max(row[5] for row in r["rows"]) > 2.0, "the follower must have been behind at some point"
+    assert r["arrived"]["leader"] and not any(r["collided"].values())
+    retargets = [m for inst, _, _, m in r["log"] if inst == "follower" and "retargeted" in m]
+    assert 100 < len(retargets) <= 1500, "at most one retarget per step"
+    assert all(m.endswith(" m") and "retargeted to goal (" in m for m in retargets), retargets[:3]
+
+
+def run_logged(**kwargs):
+    lines = []
+
+    def logger(_env, _instance, status, category, message):
+        lines.append((status, category.decode(), message.decode()))
+
+    r = simulate_fmu(str(FMU), fmi_type="CoSimulation", output_interval=H, debug_logging=True, logger=logger, **kwargs)
+    return r, lines
+
+
+def test_goal_at_the_start_initializes_arrived_and_holds_station():
+    r, lines = run_logged(stop_time=10.0, start_values={"goal_x": 0.0, "goal_y": 0.0})
+    assert r["arrived"].all(), "arrived from t = 0 on"
+    assert np.abs(r["x"]).max() < 1e-6 and np.abs(r["y"]).max() < 1e-6
+    assert all(status == 0 for status, _, _ in lines), lines
+    assert any("the goal is the start" in m for _, _, m in lines), lines
+
+
+def test_goal_inside_an_obstacle_then_moved_out_arrives():
+    # Obstacle 0 is a sphere of radius 3.9 m around (20, 20); the goal leaves it at t = 10 s.
+    signal = np.array(
+        [(0.0, 20.0, 20.0), (10.0, 20.0, 20.0), (10.0, 40.0, 40.0), (120.0, 40.0, 40.0)],
+        dtype=[("time", np.float64), ("goal_x", np.float64), ("goal_y", np.float64)],
+    )
+    r, lines = run_logged(stop_time=120.0, input=signal)
+    before = r["time"] < 10.0 - 1e-9
+    assert not r["arrived"][before].any()
+    assert np.hypot(r["x"][before], r["y"][before]).max() < 1e-6, "holds at the start"
+    warnings = [m for s, _, m in lines if s == 1]
+    assert len(warnings) == 1 and "inside obstacle 0" in warnings[0], warnings
+    assert r["arrived"][-1] and not r["collided"].any()
+    assert math.hypot(r["x"][-1] - 40.0, r["y"][-1] - 40.0) <= 0.5 + 1e-9
+
+
+def test_an_interpolated_goal_input_logs_one_line_per_change():
+    # Linear interpolation between rows that differ by 1e-13 m gives 1-ulp changes of the goal
+    # at most steps; two real changes of goal at t = 20 s and t = 50 s.
+    e = 1e-13
+    signal = np.array(
+        [
+            (0.0, 40.0, 40.0),
+            (20.0, 40.0 + e, 40.0 - e),
+            (20.0, 40.0, 0.0),
+            (50.0, 40.0 - e, e),
+            (50.0, 20.0, -10.0),
+            (80.0, 20.0 + e, -10.0 + e),
+        ],
+        dtype=[("time", np.float64), ("goal_x", np.float64), ("goal_y", np.float64)],
+    )
+    r, lines = run_logged(stop_time=80.0, input=signal)
+    retargets = [m for _, _, m in lines if "retargeted" in m]
+    assert [m.split(": ", 1)[1] for m in retargets] == [
+        "retargeted to goal (40.000, 0.000) m",
+        "retargeted to goal (20.000, -10.000) m",
+    ], retargets

@@ -883,26 +883,44 @@ fn start_values_in_the_xml_are_the_values_in_use_on_the_default_scenario() {
     assert_eq!(checked, 29, "every parameter and input has a start value");
 }
 
+/// Sets a force that drives the state out of the numbers and steps from `t` by 0.1 s until a
+/// step is not OK: (its status, the time it started at). The outputs stay at that time.
+fn step_until_discarded(k: &Instance, mut t: f64) -> (c_int, f64) {
+    assert_eq!(
+        k.set_reals(&[
+            (vr("disturbance_X"), f64::MAX),
+            (vr("disturbance_N"), f64::MAX)
+        ]),
+        OK
+    );
+    loop {
+        let x = k.real("x");
+        let s = k.step(t, 0.1);
+        if s != OK || t > 10.0 {
+            assert!(x.is_finite());
+            assert_eq!(k.real("x"), x, "the outputs of the last successful time");
+            return (s, t);
+        }
+        t += 0.1;
+    }
+}
+
 #[test]
 fn a_step_that_cannot_be_done_is_discarded_with_the_last_successful_time() {
     let a = api();
     let i = ready();
     let _ = run(&i, 0.0, 10, 0.1);
     let (_, mut saved) = i.get_state();
-    // The centre of obstacle 0 (a sphere of radius 3.9 m at (20, 20)) is no goal.
-    assert_eq!(
-        i.set_reals(&[(vr("goal_x"), 20.0), (vr("goal_y"), 20.0)]),
-        OK
-    );
-    assert_eq!(i.step(1.0, 0.1), DISCARD, "{}", i.log.text());
+    let (status, t_fail) = step_until_discarded(&i, 1.0);
+    assert_eq!(status, DISCARD, "{}", i.log.text());
     assert_logged(
         &i,
         DISCARD,
         &[
             "fmi2DoStep",
             "cannot be completed",
-            "obstacle 0",
-            "last successful time 1",
+            "non-finite",
+            &format!("last successful time {t_fail}"),
         ],
     );
     let (mut t, mut k, mut s) = (f64::NAN, -1, -1);
@@ -912,56 +930,22 @@ fn a_step_that_cannot_be_done_is_discarded_with_the_last_successful_time() {
         assert_eq!((a.get_boolean_status)(i.c, TERMINATED, &mut k), OK);
         assert_eq!((a.get_status)(i.c, 0, &mut s), OK);
     }
-    assert!((t - 1.0).abs() < 1e-12, "last successful time {t}");
+    assert!((t - t_fail).abs() < 1e-12, "last successful time {t}");
     assert_eq!(k, 1, "the master should terminate");
     assert_eq!(s, DISCARD);
-    assert!(
-        i.real("x").is_finite(),
-        "outputs at the last successful time stay readable"
-    );
-    // The master may go back to a saved state and go on.
+    // The master may go back to a saved state (inputs included) and go on.
     assert_eq!(i.set_state(&saved), OK);
-    assert_eq!(i.real("goal_x"), 40.0);
+    assert_eq!(i.real("disturbance_X"), 0.0);
     assert_eq!(i.step(1.0, 0.1), OK, "{}", i.log.text());
     assert_eq!(i.free_state(&mut saved), OK);
     // Or it tries to step on from the failed state: illegal.
     let j = ready();
-    assert_eq!(
-        j.set_reals(&[(vr("goal_x"), 20.0), (vr("goal_y"), 20.0)]),
-        OK
-    );
-    assert_eq!(j.step(0.0, 0.1), DISCARD);
-    assert_eq!(j.step(0.0, 0.1), ERROR);
+    let (status, t_fail) = step_until_discarded(&j, 0.0);
+    assert_eq!(status, DISCARD);
+    assert_eq!(j.step(t_fail, 0.1), ERROR);
     assert_logged(&j, ERROR, &["Illegal call sequence", "StepFailed"]);
     assert_eq!(j.terminate(), ERROR, "Terminated already after the error");
     assert_eq!(j.reset(), OK);
-
-    // A force that drives the state out of the numbers: discarded, outputs stay at t.
-    let k = ready();
-    assert_eq!(
-        k.set_reals(&[
-            (vr("disturbance_X"), f64::MAX),
-            (vr("disturbance_N"), f64::MAX)
-        ]),
-        OK
-    );
-    let mut t = 0.0;
-    let status = loop {
-        let x = k.real("x");
-        let s = k.step(t, 0.1);
-        if s != OK || t > 10.0 {
-            assert!(x.is_finite());
-            assert_eq!(k.real("x"), x, "the outputs of the last successful time");
-            break s;
-        }
-        t += 0.1;
-    };
-    assert_eq!(status, DISCARD, "{}", k.log.text());
-    assert_logged(
-        &k,
-        DISCARD,
-        &["non-finite", &format!("last successful time {t}")],
-    );
 }
 
 #[test]
@@ -1022,4 +1006,228 @@ fn controller_only_mode_around_an_external_vessel_model_flies_like_the_boat_insi
     );
     let moved = reference.last().map_or(0.0, |r| r[0].hypot(r[1]));
     assert!(moved > 20.0, "the boat must actually travel ({moved} m)");
+}
+
+/// A fresh instance with events logged (for the retargeting and hold lines).
+fn logging() -> Instance {
+    Instance::try_new(&Options {
+        logging_on: true,
+        ..Options::default()
+    })
+    .unwrap_or_else(|log| panic!("instantiate failed: {}", log.text()))
+}
+
+fn arrived(i: &Instance) -> bool {
+    let (s, b) = i.get_booleans(&[vr("arrived")]);
+    assert_eq!(s, OK, "{}", i.log.text());
+    b[0]
+}
+
+/// The messages containing `needle`.
+fn logged(i: &Instance, needle: &str) -> Vec<String> {
+    i.log
+        .lines()
+        .into_iter()
+        .filter(|l| l.message.contains(needle))
+        .map(|l| l.message)
+        .collect()
+}
+
+/// Steps by `h` from `t` until `done` or `limit` s; every step must be OK. The time reached.
+fn step_while(
+    i: &Instance,
+    mut t: f64,
+    h: f64,
+    limit: f64,
+    done: impl Fn(&Instance) -> bool,
+) -> f64 {
+    while t < limit && !done(i) {
+        assert_eq!(i.step(t, h), OK, "t = {t}: {}", i.log.text());
+        t += h;
+    }
+    t
+}
+
+fn set_goal(i: &Instance, x: f64, y: f64) {
+    assert_eq!(i.set_reals(&[(vr("goal_x"), x), (vr("goal_y"), y)]), OK);
+}
+
+#[test]
+fn a_goal_at_the_start_holds_station_arrived_and_the_boat_sets_off_when_it_moves() {
+    // As a master connects one boat's x/y to a follower's goal: during initialization the goal
+    // is the first boat's start, which is also the follower's.
+    let i = logging();
+    assert_eq!(i.setup(0.0, None), OK);
+    assert_eq!(i.enter_init(), OK);
+    set_goal(&i, 0.0, 0.0);
+    assert!(arrived(&i), "arrived in initialization mode");
+    assert_eq!(i.exit_init(), OK, "{}", i.log.text());
+    assert!(arrived(&i));
+    assert_eq!(i.real("distance_to_goal"), 0.0);
+    assert_logged(
+        &i,
+        OK,
+        &["the goal is the start (0.000, 0.000) m", "holding station"],
+    );
+    let h = 0.1;
+    let mut t = 0.0;
+    for _ in 0..100 {
+        assert_eq!(i.step(t, h), OK, "{}", i.log.text());
+        t += h;
+        assert!(arrived(&i), "t = {t}: holding station at the goal");
+        let d = i.real("x").hypot(i.real("y"));
+        assert!(d < 1e-6, "t = {t}: the boat moved {d} m off station");
+    }
+    set_goal(&i, 40.0, 0.0);
+    assert_eq!(i.step(t, h), OK, "{}", i.log.text());
+    t += h;
+    assert!(!arrived(&i), "on its way to (40, 0)");
+    t = step_while(&i, t, h, 130.0, |i| arrived(i) && i.real("u").abs() < 0.1);
+    assert!(t < 130.0, "never arrived at (40, 0): {}", i.log.text());
+    let d = (i.real("x") - 40.0).hypot(i.real("y"));
+    assert!(d <= 0.5 + 1e-9, "ended {d} m from (40, 0)");
+    assert_eq!(
+        logged(&i, "retargeted to goal").len(),
+        1,
+        "{}",
+        i.log.text()
+    );
+    assert_logged(&i, OK, &["retargeted to goal (40.000, 0.000) m"]);
+}
+
+#[test]
+fn a_goal_inside_an_obstacle_holds_with_a_warning_and_the_boat_sets_off_once_it_moves_out() {
+    // Obstacle 0 of the paper's scene: a sphere of radius 3.9 m around (20, 20).
+    let i = logging();
+    set_goal(&i, 20.0, 20.0);
+    assert_eq!(i.setup(0.0, None), OK);
+    assert_eq!(i.enter_init(), OK);
+    assert_eq!(i.exit_init(), WARNING, "{}", i.log.text());
+    assert_logged(
+        &i,
+        WARNING,
+        &[
+            "goal (20.000, 20.000) m lies inside obstacle 0 (sphere)",
+            "holds at (0.000, 0.000) m until the goal is moved out",
+        ],
+    );
+    assert!(!arrived(&i));
+    assert!((i.real("distance_to_goal") - 800f64.sqrt()).abs() < 1e-12);
+    assert_eq!((i.real("goal_x"), i.real("goal_y")), (20.0, 20.0));
+    let h = 0.1;
+    let mut t = 0.0;
+    for _ in 0..50 {
+        assert_eq!(i.step(t, h), OK, "{}", i.log.text());
+        t += h;
+        assert!(!arrived(&i));
+        assert!(i.real("x").hypot(i.real("y")) < 1e-6, "holds at the start");
+    }
+    assert_eq!(
+        logged(&i, "lies inside").len(),
+        1,
+        "one line: {}",
+        i.log.text()
+    );
+
+    // Out of the obstacle: the boat sets off and gets there.
+    set_goal(&i, 40.0, 40.0);
+    t = step_while(&i, t, h, 60.0, |i| i.real("x").hypot(i.real("y")) > 10.0);
+    assert!(t < 60.0, "did not set off: {}", i.log.text());
+    assert!(!arrived(&i));
+
+    // Mid-run into obstacle 0 again: a warning, the boat stops where it is.
+    set_goal(&i, 20.5, 19.5);
+    let (x, y) = (i.real("x"), i.real("y"));
+    assert_eq!(i.step(t, h), WARNING, "{}", i.log.text());
+    t += h;
+    assert_logged(
+        &i,
+        WARNING,
+        &[
+            "goal (20.500, 19.500) m lies inside obstacle 0",
+            &format!("holds at ({x:.3}, {y:.3}) m"),
+        ],
+    );
+    t = step_while(&i, t, h, t + 20.0, |_| false);
+    let speed = i.real("u").hypot(i.real("v"));
+    assert!(speed < 0.05, "still moving at {speed} m/s while holding");
+    let drift = (i.real("x") - x).hypot(i.real("y") - y);
+    assert!(drift < 3.0, "drifted {drift} m from where it stopped");
+    assert!(!arrived(&i));
+    let (s, c) = i.get_booleans(&[vr("collided")]);
+    assert_eq!((s, c), (OK, vec![false]));
+
+    // Moved out: it arrives.
+    set_goal(&i, 40.0, 40.0);
+    t = step_while(&i, t, h, t + 120.0, arrived);
+    assert!(
+        arrived(&i),
+        "never arrived at (40, 40) (t = {t}): {}",
+        i.log.text()
+    );
+    assert_eq!(
+        logged(&i, "retargeted to goal (40.000, 40.000) m").len(),
+        2,
+        "{}",
+        i.log.text()
+    );
+}
+
+#[test]
+fn retargeting_ignores_sub_millimetre_changes_and_logs_one_line_per_change() {
+    let i = logging();
+    i.initialize(None);
+    let h = 0.1;
+    let mut t = 0.0;
+    let mut step = |i: &Instance| {
+        assert_eq!(i.step(t, h), OK, "{}", i.log.text());
+        t += h;
+    };
+    // The scenario's goal (40, 40) as an interpolating master delivers it: off by an ulp or so.
+    for k in 0..50 {
+        let e = f64::from(k % 3) * 4e-15;
+        set_goal(&i, 40.0 + e, 40.0 - e);
+        step(&i);
+    }
+    assert!(logged(&i, "retargeted").is_empty(), "{}", i.log.text());
+    // One change of goal, set one coordinate at a time, then the same noise around it.
+    assert_eq!(i.set_reals(&[(vr("goal_x"), 40.0)]), OK);
+    assert_eq!(i.set_reals(&[(vr("goal_y"), 0.0)]), OK);
+    step(&i);
+    for k in 0..50 {
+        set_goal(
+            &i,
+            40.0 - f64::from(k % 2) * 7e-15,
+            f64::from(k % 3) * 1e-16,
+        );
+        step(&i);
+    }
+    let lines = logged(&i, "retargeted");
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(
+        lines[0].ends_with("s: retargeted to goal (40.000, 0.000) m"),
+        "{lines:?}"
+    );
+    // A ramp of 1 cm per step: one line per step.
+    for k in 1..=20 {
+        set_goal(&i, 40.0, 0.01 * f64::from(k));
+        step(&i);
+    }
+    assert_eq!(logged(&i, "retargeted").len(), 21);
+    // A creep of 0.4 mm per step: taken each time it adds up to 1 mm.
+    for k in 1..=10 {
+        set_goal(&i, 40.0, 0.2 + 4e-4 * f64::from(k));
+        step(&i);
+    }
+    let lines = logged(&i, "retargeted");
+    assert_eq!(lines.len(), 24, "{lines:#?}");
+    assert!(lines[23].contains("(40.000, 0.204) m"), "{lines:#?}");
+    // The input reads back as set; the simulation heads for the goal last taken.
+    assert_eq!(i.real("goal_y"), 0.2 + 4e-3);
+    let d = i.real("distance_to_goal");
+    let taken = (i.real("x") - 40.0).hypot(i.real("y") - 0.2036);
+    assert!(
+        (d - taken).abs() < 1e-9,
+        "distance {d} to the goal taken {taken}"
+    );
 }
