@@ -351,14 +351,20 @@ async fn a_ground_station_sees_the_vehicle_through_the_bridge_both_ways() {
     a.gcs = Some(format!("udpout:{}", gcs.local_addr()));
     let bridge = tokio::spawn(run_bridge(a));
     let (mut vehicle_hb, mut bridge_text, mut acked) = (0, Vec::new(), false);
+    let mut bridge_hb = 0;
     let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
     while tokio::time::Instant::now() < deadline
-        && !(vehicle_hb >= 2 && !bridge_text.is_empty() && acked)
+        && !(vehicle_hb >= 2 && bridge_hb >= 1 && !bridge_text.is_empty() && acked)
     {
         let Ok(Some(m)) = tokio::time::timeout(Duration::from_millis(200), grx.recv()).await else {
             continue;
         };
         match &m.message {
+            Message::HEARTBEAT(h) if m.header.system_id == 1 && m.header.component_id == 191 => {
+                // the bridge's own component
+                assert_eq!(h.mavtype, dialect::MavType::MAV_TYPE_ONBOARD_CONTROLLER);
+                bridge_hb += 1;
+            }
             Message::HEARTBEAT(h) if m.header.system_id == 1 => {
                 assert_eq!(h.mavtype, dialect::MavType::MAV_TYPE_SURFACE_BOAT);
                 vehicle_hb += 1;
@@ -392,6 +398,7 @@ async fn a_ground_station_sees_the_vehicle_through_the_bridge_both_ways() {
     let o = bridge.await.unwrap();
     sitl.stop().await;
     assert!(vehicle_hb >= 2, "vehicle heartbeats routed to the station");
+    assert!(bridge_hb >= 1, "the bridge's component beats");
     assert!(
         bridge_text.iter().any(|t| t.starts_with("bridge: ")),
         "the bridge's own STATUSTEXT: {bridge_text:?}"
