@@ -139,6 +139,7 @@ fn thruster_loop_jitter() {
         margin: 1.5,
         summary: None,
         quiet: true,
+        signing: Default::default(),
     };
     let p = prepare_scenario(&args, s, Some(VesselParams::otter())).expect("prepare");
     let out = rt

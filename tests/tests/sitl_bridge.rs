@@ -42,6 +42,7 @@ fn args(vehicle: String, control: Control, until: Until) -> Args {
         margin: 1.5,
         summary: None,
         quiet: true,
+        signing: Default::default(),
     }
 }
 

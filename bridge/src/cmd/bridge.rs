@@ -67,6 +67,9 @@ pub struct Args {
     /// No progress line and no event lines (the summary is still printed).
     #[arg(long)]
     pub quiet: bool,
+    /// MAVLink 2 signing of the vehicle link (link id 0) and the ground-station link (1).
+    #[command(flatten)]
+    pub signing: super::SigningArgs,
 }
 
 fn parse_home(s: &str) -> Result<Geodetic, String> {
@@ -200,6 +203,7 @@ pub fn prepare_scenario(
         ),
     );
     let mut driver = DriverOptions::new(args.vehicle.clone());
+    driver.signing = args.signing.key()?;
     driver.gcs = args.gcs.clone();
     driver.rate_hz = args.rate;
     driver.timeout = Duration::from_secs_f64(args.timeout);
@@ -279,6 +283,13 @@ pub fn summary_text(args: &Args, planned: &PlannedPath, o: &Outcome) -> String {
         s.push_str(&format!(
             "  gcs           {} messages to the ground station, {} from it\n",
             o.routed.0, o.routed.1
+        ));
+    }
+    if args.signing.signing_key.is_some() || args.signing.signing_passphrase.is_some() {
+        let c = &o.vehicle_link;
+        s.push_str(&format!(
+            "  signing       on; vehicle link rejected {} unsigned, {} badly signed, {} replayed\n",
+            c.unsigned, c.bad_signature, c.replayed
         ));
     }
     if let Some(f) = &r.failure {

@@ -87,6 +87,7 @@ fn bridge_args(control: Control, rate: f64, quiet: bool) -> BridgeArgs {
         margin: 1.5,
         summary: None,
         quiet,
+        signing: Default::default(),
     }
 }
 

@@ -23,7 +23,7 @@ use rescue_core::scenario::Scenario;
 use rescue_core::vessel::VesselParams;
 
 use crate::geo::Geodetic;
-use crate::link::Link;
+use crate::link::{Link, LinkOptions};
 use crate::sitl::json_physics::{self, JsonPhysics};
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
@@ -74,6 +74,9 @@ pub struct Args {
     /// Print only the link lines and the summary.
     #[arg(long)]
     pub quiet: bool,
+    /// MAVLink 2 signing of every link (each its own link id: 0, 1, ... in `--listen` order).
+    #[command(flatten)]
+    pub signing: super::SigningArgs,
 }
 
 fn bad_input(msg: impl std::fmt::Display) -> ExitCode {
@@ -103,6 +106,10 @@ pub fn run(args: Args) -> ExitCode {
         None => None,
         Some(d) if d.is_finite() && d > 0.0 => Some(Duration::from_secs_f64(d)),
         Some(d) => return bad_input(format!("--duration must be positive, got {d}")),
+    };
+    let signing = match args.signing.key() {
+        Ok(k) => k,
+        Err(e) => return bad_input(e),
     };
     let mut addresses = Vec::new();
     for a in &args.listen {
@@ -195,8 +202,12 @@ pub fn run(args: Args) -> ExitCode {
     runtime.block_on(async move {
         let mut links = Vec::new();
         let mut receivers = Vec::new();
-        for addr in addresses {
-            match Link::open_address(addr).await {
+        for (i, addr) in addresses.into_iter().enumerate() {
+            let options = LinkOptions {
+                signing: signing.clone(),
+                link_id: i as u8,
+            };
+            match Link::open_with(addr, options).await {
                 Ok((link, rx)) => {
                     println!("{}", server::announce(&link));
                     links.push(link);
@@ -207,6 +218,10 @@ pub fn run(args: Args) -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             }
+        }
+        let signed = signing.is_some();
+        if signed {
+            println!("signing: MAVLink 2 signing on every link; unsigned frames are dropped");
         }
         if !args.quiet {
             println!(
@@ -225,14 +240,25 @@ pub fn run(args: Args) -> ExitCode {
             server::serve(vehicle, links, incoming, opts, interrupted(), args.sysid, 1).await;
         println!(
             "summary: sim {:.1} s, at N {:.1} E {:.1}, travelled {:.1} m, collision {}, \
-             messages in {}, bad packets {}",
+             messages in {}, bad packets {}{}",
             summary.sim_time,
             summary.position[0],
             summary.position[1],
             summary.distance,
             summary.collision.as_deref().unwrap_or("none"),
             summary.received,
-            summary.bad
+            summary.bad,
+            if signed {
+                format!(
+                    ", signing rejected {} (unsigned {}, bad signature {}, replayed {})",
+                    summary.rejected.0 + summary.rejected.1 + summary.rejected.2,
+                    summary.rejected.0,
+                    summary.rejected.1,
+                    summary.rejected.2
+                )
+            } else {
+                String::new()
+            }
         );
         ExitCode::SUCCESS
     })

@@ -293,6 +293,21 @@ mod tests {
     }
 
     #[test]
+    fn radio_status_is_the_one_unsigned_message_a_signed_link_takes() {
+        use super::super::dialect::{HEARTBEAT_DATA, RADIO_STATUS_DATA};
+        let mut v = Verifier::new(SigningKey::from_passphrase("secret"));
+        for (m, ok) in [
+            (Message::RADIO_STATUS(RADIO_STATUS_DATA::DEFAULT), true),
+            (Message::HEARTBEAT(HEARTBEAT_DATA::DEFAULT), false),
+        ] {
+            let raw = RawMessage::from_message(&m);
+            let bytes = encode(MavHeader::default(), raw.msgid, &raw.payload, None);
+            let d = decode(&read(&bytes), Some(&mut v), 0);
+            assert_eq!(matches!(d, Decoded::Message(..)), ok, "{d:?}");
+        }
+    }
+
+    #[test]
     fn unknown_command_id_is_kept_raw_and_acked_by_id() {
         let cmd = Message::COMMAND_LONG(COMMAND_LONG_DATA {
             command: MavCmd::MAV_CMD_NAV_WAYPOINT,

@@ -54,8 +54,8 @@ pub struct ServeSummary {
     pub received: u64,
     /// Bad packets counted on all links.
     pub bad: u64,
-    /// Frames dropped by the signature check on all links (unsigned, wrong key, replays).
-    pub rejected: u64,
+    /// Frames dropped by the signature check on all links: unsigned, wrong signature, replayed.
+    pub rejected: (u64, u64, u64),
 }
 
 /// Wall-clock step of the loop.
@@ -194,13 +194,20 @@ pub async fn serve(
             vehicle.take_log();
         }
     }
-    let counts = links.iter().map(Link::counts).fold((0, 0, 0), |a, c| {
-        (
-            a.0 + c.received,
-            a.1 + c.bad,
-            a.2 + c.unsigned + c.bad_signature + c.replayed,
-        )
-    });
+    let counts = links
+        .iter()
+        .map(Link::counts)
+        .fold((0, 0, (0, 0, 0)), |a, c| {
+            (
+                a.0 + c.received,
+                a.1 + c.bad,
+                (
+                    a.2 .0 + c.unsigned,
+                    a.2 .1 + c.bad_signature,
+                    a.2 .2 + c.replayed,
+                ),
+            )
+        });
     let s = vehicle.state();
     ServeSummary {
         sim_time: vehicle.sim_time(),
