@@ -23,6 +23,9 @@
 //! - [`fitting`]: constant-thrust fitting (eqs 15-40, 54, 57) and the online quantiser.
 //! - [`safety`]: what the vessel can do, the speed schedule, the stopping-distance safety layer.
 //! - [`sim`]: a closed-loop run as a plain value that can be stepped, copied and serialized.
+//! - [`harbour`]: seeded cluttered harbour scenes, the test and benchmark distribution.
+//! - [`traffic`]: the moving harbour: current, the drifting person, traffic, intercept, COLREG
+//!   encounters, space-time clearance.
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
 
@@ -33,6 +36,7 @@ pub mod error;
 pub mod fitting;
 pub mod flow;
 pub mod guidance;
+pub mod harbour;
 pub mod metrics;
 pub mod obstacle;
 pub mod planner;
@@ -40,6 +44,7 @@ pub mod safety;
 pub mod scenario;
 pub mod sim;
 pub mod thrusters;
+pub mod traffic;
 pub mod vessel;
 
 pub use error::Error;

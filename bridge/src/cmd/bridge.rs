@@ -33,7 +33,7 @@ pub struct Args {
     pub vehicle: String,
     /// Home (origin of the local NED frame), `LAT,LON[,ALT]` in degrees and metres. Without it the
     /// vehicle's HOME_POSITION is used.
-    #[arg(long, value_parser = parse_home)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_home)]
     pub home: Option<Geodetic>,
     /// Who steers: the autopilot in AUTO (mission) or the bridge (thrusters).
     #[arg(long, value_enum, default_value_t = Control::Mission)]
@@ -67,6 +67,9 @@ pub struct Args {
     /// No progress line and no event lines (the summary is still printed).
     #[arg(long)]
     pub quiet: bool,
+    /// MAVLink 2 signing of the vehicle link (link id 0) and the ground-station link (1).
+    #[command(flatten)]
+    pub signing: super::SigningArgs,
 }
 
 fn parse_home(s: &str) -> Result<Geodetic, String> {
@@ -186,8 +189,21 @@ pub fn prepare_scenario(
     };
     let field = planned.field.clone();
     let clearance = Box::new(move |p: &Vec3| field.clearance(p));
-    let session = Session::new(scfg, mission, controller, Some(clearance));
+    let mut session = Session::new(scfg, mission, controller, Some(clearance));
+    session.note(
+        Duration::ZERO,
+        format!(
+            "plan {:?}: {} waypoints over {:.1} m to ({:.1}, {:.1}), min segment clearance {:.2} m",
+            scenario.name,
+            planned.waypoints.len(),
+            planned.plan.metrics.length,
+            goal.x,
+            goal.y,
+            planned.min_segment_clearance
+        ),
+    );
     let mut driver = DriverOptions::new(args.vehicle.clone());
+    driver.signing = args.signing.key()?;
     driver.gcs = args.gcs.clone();
     driver.rate_hz = args.rate;
     driver.timeout = Duration::from_secs_f64(args.timeout);
@@ -267,6 +283,13 @@ pub fn summary_text(args: &Args, planned: &PlannedPath, o: &Outcome) -> String {
         s.push_str(&format!(
             "  gcs           {} messages to the ground station, {} from it\n",
             o.routed.0, o.routed.1
+        ));
+    }
+    if args.signing.signing_key.is_some() || args.signing.signing_passphrase.is_some() {
+        let c = &o.vehicle_link;
+        s.push_str(&format!(
+            "  signing       on; vehicle link rejected {} unsigned, {} badly signed, {} replayed\n",
+            c.unsigned, c.bad_signature, c.replayed
         ));
     }
     if let Some(f) = &r.failure {
