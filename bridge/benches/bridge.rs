@@ -18,6 +18,7 @@ use rescue_bridge::gcs::run::{drive, upload_mission};
 use rescue_bridge::gcs::session::{Control, ThrusterOutput, Until};
 use rescue_bridge::gcs::upload::UploadConfig;
 use rescue_bridge::link::{Link, Message};
+use rescue_bridge::sitl::boot::BootConfig;
 use rescue_core::scenario::Scenario;
 use rescue_core::vessel::VesselParams;
 
@@ -33,7 +34,9 @@ fn bench_upload(c: &mut Criterion) {
         .enable_all()
         .build()
         .expect("runtime");
-    let opts = SitlOptions::loopback(1.0);
+    // the benchmark measures the upload and the loop, not the boat's boot
+    let mut opts = SitlOptions::loopback(1.0);
+    opts.boot = BootConfig::quick();
     let home = opts.home;
     let (sitl, link, mut rx) = rt.block_on(async {
         let sitl = start_sitl(&scenario(), None, None, &opts)
@@ -112,7 +115,9 @@ fn thruster_loop_jitter() {
             .build()
             .expect("boat runtime");
         rt.block_on(async move {
-            let sitl = start_sitl(&boat_scene, None, None, &SitlOptions::loopback(4.0))
+            let mut opts = SitlOptions::loopback(4.0);
+            opts.boot = BootConfig::quick();
+            let sitl = start_sitl(&boat_scene, None, None, &opts)
                 .await
                 .expect("sitl");
             addr_tx.send(sitl.vehicle_address()).expect("address");

@@ -44,8 +44,13 @@ class Sitl:
 
     LINK_RE = re.compile(r"listening on (udp|tcp) 127\.0\.0\.1:(\d+)")
 
-    def __init__(self, *args, listen=("udpin:127.0.0.1:0",), speedup=10.0):
+    def __init__(self, *args, listen=("udpin:127.0.0.1:0",), speedup=10.0, strict=False):
+        # `rescue sitl` boots as strictly as an ArduPilot Rover by default (CALIBRATING, PreArm
+        # refusals, AUTO refused for 42 simulated seconds, 1 Hz streams); these protocol peers
+        # test what comes after the boot and ask for --quick-boot unless `strict`
         cmd = [rescue_bin(), "sitl", "--speedup", str(speedup)]
+        if not strict:
+            cmd.append("--quick-boot")
         for a in listen:
             cmd += ["--listen", a]
         cmd += list(args)

@@ -1,7 +1,15 @@
 //! Scripted SITL runs: `rescue bridge`'s session against the simulated boat of `rescue sitl`,
 //! both in this process, over UDP on 127.0.0.1 (ports chosen by the OS).
 //!
-//! - both controls reach the goal without a collision;
+//! Every boat here boots as strictly as an ArduPilot Rover SITL (`rescue_bridge::sitl::boot`:
+//! CALIBRATING, arming refused until 23 s and AUTO until 42 s of simulated time, an EKF origin
+//! 4.7 m from home that LOCAL_POSITION_NED is about, streams reset to 1 Hz at the end of boot);
+//! the speed-up keeps the boot to a few seconds of wall time.
+//!
+//! - both controls reach the goal without a collision, with the bridge started during the boot,
+//!   after it, and before the vehicle is up;
+//! - the bridge's picture of the boat is in its own frame (not LOCAL_POSITION_NED read as about
+//!   home), and the stream-rate reset at the end of boot is noticed and asked again;
 //! - a lossy relay between them (20 % dropped, duplicates, reordering) still completes the
 //!   upload;
 //! - the boat killed and restarted mid-run: the bridge recovers and finishes;
@@ -18,6 +26,7 @@ use rescue_bridge::cmd::bridge::{prepare, Args};
 use rescue_bridge::gcs::harness::{start_sitl, SitlHandle, SitlOptions};
 use rescue_bridge::gcs::run::{drive, Outcome};
 use rescue_bridge::gcs::session::{Control, ThrusterOutput, Until};
+use rescue_bridge::sitl::boot::BootConfig;
 use tokio::net::UdpSocket;
 
 /// Simulated seconds per wall second in these runs.
@@ -35,7 +44,7 @@ fn args(vehicle: String, control: Control, until: Until) -> Args {
         control,
         gcs: None,
         until,
-        timeout: 60.0,
+        timeout: 120.0,
         rate: 20.0,
         thruster_output: ThrusterOutput::Auto,
         arrive_radius: 2.0,
@@ -67,14 +76,50 @@ fn assert_arrived_clear(o: &Outcome) {
     assert!(r.until_met && r.arrived, "{r:#?}\nevents {:#?}", o.events);
     assert!(!r.collided, "{r:#?}");
     assert!(r.min_clearance_m.unwrap() > 0.0, "{r:#?}");
+    assert_track_in_one_frame(o);
+}
+
+/// The strict boat drifts while booting and sets its EKF origin where it then is: the
+/// documented offset from home. The bridge plans from where the boat is, in its own frame
+/// about `--home` (= the boat's `--home` here).
+fn origin_offset() -> [f64; 2] {
+    let b = BootConfig::ardupilot();
+    [b.drift_ned[0] * b.origin_s, b.drift_ned[1] * b.origin_s]
+}
+
+/// Fails when the bridge reads LOCAL_POSITION_NED as about home: its plan would then start at
+/// home (local (0, 0) at the origin) instead of 4.7 m south of it, and its track would jump by
+/// the origin's offset between GLOBAL_POSITION_INT and LOCAL_POSITION_NED samples.
+fn assert_track_in_one_frame(o: &Outcome) {
+    let start = o
+        .report
+        .plan_start
+        .expect("planned from where the boat was");
+    let want = origin_offset();
+    assert!(
+        (start[0] - want[0]).hypot(start[1] - want[1]) < 0.15,
+        "plan start {start:?}: the boat sat at the EKF origin {want:?} (about home)"
+    );
+    // consecutive samples (of either message) at most 3 m/s apart in the vehicle's time
+    let jump = o
+        .track
+        .windows(2)
+        .filter(|w| (w[1].vehicle_t_s - w[0].vehicle_t_s).abs() < 2.0)
+        .map(|w| {
+            (w[1].x - w[0].x).hypot(w[1].y - w[0].y)
+                - 3.0 * (w[1].vehicle_t_s - w[0].vehicle_t_s).abs()
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        jump < 0.5,
+        "the track jumps {jump:.2} m further than the boat can move between samples"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn mission_control_reaches_the_goal_without_collision() {
-    // the boat refuses arming and AUTO for its first 16 simulated seconds (no GPS fix yet)
-    let mut opts = SitlOptions::loopback(SPEEDUP);
-    opts.ekf_delay = 16.0;
-    let sitl = boat_with(opts).await;
+async fn mission_control_started_during_boot_reaches_the_goal_without_collision() {
+    // the bridge starts while the boat calibrates: it waits until the boat is ready
+    let sitl = boat(SPEEDUP).await;
     let o = run_bridge(args(
         sitl.vehicle_address(),
         Control::Mission,
@@ -85,12 +130,87 @@ async fn mission_control_reaches_the_goal_without_collision() {
     assert_arrived_clear(&o);
     assert_eq!(summary.collision, None);
     assert!(o.report.upload_time_s.unwrap() < 5.0);
-    assert!(
-        o.report.refusals >= 1,
-        "arming/AUTO refused, retried: {:#?}",
-        o.report
-    );
+    // the bridge waited until the boat was ready instead of racing its boot
+    assert_eq!(o.report.refusals, 0, "{:#?}", o.events);
+    assert_eq!(o.report.not_ready_uploads, 0, "{:#?}", o.events);
     assert!(o.track.len() > 20);
+    let ready = o.report.ready_time_s.unwrap();
+    let boot_wall = BootConfig::ardupilot().ekf_gps_s / SPEEDUP;
+    assert!(
+        ready >= boot_wall * 0.9,
+        "ready at {ready:.1} s, before the boot's {boot_wall:.1} s of wall time"
+    );
+}
+
+/// Waits until a boat started now at `speedup` has booted, plus a second.
+async fn after_boot(speedup: f64) {
+    let boot = BootConfig::ardupilot().ekf_gps_s / speedup;
+    tokio::time::sleep(Duration::from_secs_f64(boot + 1.0)).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mission_control_started_after_boot_reaches_the_goal_without_collision() {
+    let sitl = boat(SPEEDUP).await;
+    after_boot(SPEEDUP).await;
+    let o = run_bridge(args(
+        sitl.vehicle_address(),
+        Control::Mission,
+        Until::Arrived,
+    ))
+    .await;
+    let summary = sitl.stop().await.expect("sitl summary");
+    assert_arrived_clear(&o);
+    assert_eq!(summary.collision, None);
+    assert_eq!(o.report.refusals, 0, "{:#?}", o.events);
+}
+
+/// A free UDP port on 127.0.0.1 (bound, then released for the boat to take).
+async fn free_port() -> u16 {
+    let s = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+    s.local_addr().unwrap().port()
+}
+
+/// The bridge first, talking to nobody; the boat comes up 1.5 s later on that port.
+async fn bridge_before_vehicle(control: Control, speedup: f64) -> (Outcome, Option<String>) {
+    let port = free_port().await;
+    let a = args(format!("udpout:127.0.0.1:{port}"), control, Until::Arrived);
+    let bridge = tokio::spawn(run_bridge(a));
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let mut opts = SitlOptions::loopback(speedup);
+    opts.listen = format!("udpin:127.0.0.1:{port}");
+    let sitl = boat_with(opts).await;
+    let o = bridge.await.expect("bridge task");
+    let summary = sitl.stop().await.expect("sitl summary");
+    (o, summary.collision)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mission_control_started_before_the_vehicle_is_up_reaches_the_goal() {
+    let (o, collision) = bridge_before_vehicle(Control::Mission, SPEEDUP).await;
+    assert_arrived_clear(&o);
+    assert_eq!(collision, None);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn thruster_control_started_before_the_vehicle_is_up_reaches_the_goal() {
+    let (o, collision) = bridge_before_vehicle(Control::Thrusters, THRUSTER_SPEEDUP).await;
+    assert_arrived_clear(&o);
+    assert_eq!(collision, None);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn thruster_control_started_after_boot_reaches_the_goal() {
+    let sitl = boat(THRUSTER_SPEEDUP).await;
+    after_boot(THRUSTER_SPEEDUP).await;
+    let o = run_bridge(args(
+        sitl.vehicle_address(),
+        Control::Thrusters,
+        Until::Arrived,
+    ))
+    .await;
+    let summary = sitl.stop().await.expect("sitl summary");
+    assert_arrived_clear(&o);
+    assert_eq!(summary.collision, None);
 }
 
 /// Thruster control decides every 0.2 s of simulated time; at 20 Hz the boat may run at most 4×.
@@ -112,6 +232,26 @@ async fn thruster_control_with_actuator_targets_reaches_the_goal_without_collisi
     assert_arrived_clear(&o);
     let r = &o.report;
     assert_eq!(r.thruster_output, Some(ThrusterOutput::ActuatorTarget));
+    // started during boot: the 20 Hz requests were forgotten when the boat's streams started
+    // (1 Hz); the bridge noticed and asked again, and drove on 20 Hz feedback
+    assert!(r.rate_requests_repeated >= 1, "{:#?}", o.events);
+    let driving_from = o
+        .events
+        .iter()
+        .find(|e| e.text.contains("driving"))
+        .unwrap()
+        .t_s;
+    let end = r.arrival_time_s.unwrap();
+    let samples = o
+        .track
+        .iter()
+        .filter(|p| p.t_s >= driving_from + 2.0)
+        .count() as f64;
+    let hz = samples / (end - driving_from - 2.0);
+    assert!(
+        hz >= 20.0 * THRUSTER_SPEEDUP / 4.0,
+        "{hz:.1} positions per second of wall time while driving"
+    );
     // streamed at ≥ 10 Hz while driving
     let driving_s = r.arrival_time_s.unwrap()
         - o.events
@@ -273,7 +413,8 @@ async fn restart_mid_run(control: Control, speedup: f64) {
     let port = sitl.local_addr.port();
     let a = args(sitl.vehicle_address(), control, Until::Arrived);
     let bridge = tokio::spawn(run_bridge(a));
-    // let the boat get under way, then kill it
+    // let the boat boot and get under way, then kill it
+    after_boot(speedup).await;
     tokio::time::sleep(Duration::from_millis(2500)).await;
     let first = sitl.stop().await.expect("sitl summary");
     assert!(first.distance > 1.0, "the boat was moving: {first:?}");

@@ -16,7 +16,8 @@ use tokio::sync::watch;
 use crate::gcs::plan::{mission_plan, plan_waypoints, PlannedPath};
 use crate::gcs::run::{drive, DriverOptions, Outcome};
 use crate::gcs::session::{
-    Control, MissionSource, Session, SessionConfig, ThrustController, ThrusterOutput, Until,
+    Control, MissionSource, PlanInfo, Session, SessionConfig, ThrustController, ThrusterOutput,
+    Until,
 };
 use crate::gcs::thrusters::CoreController;
 use crate::gcs::waypoints::DecimateConfig;
@@ -172,11 +173,22 @@ pub fn prepare_scenario(
     let mut scfg = SessionConfig::new(args.control, args.until, [goal.x, goal.y], tolerance);
     scfg.output = args.thruster_output;
     scfg.own_system = DriverOptions::new("").system_id;
-    let waypoints = planned.waypoints.clone();
-    let mission = match args.home {
-        Some(h) => MissionSource::Ready(mission_plan(h, &waypoints)),
-        None => MissionSource::FromHome(Box::new(move |h| mission_plan(h, &waypoints))),
-    };
+    scfg.datum = args.home;
+    scfg.feedback_hz = args.rate;
+    // the plan starts where the boat is once the vehicle is ready (about the datum)
+    let to_plan = scenario.clone();
+    let mission = MissionSource::FromHome(Box::new(move |datum, at| {
+        let mut s = to_plan.clone();
+        s.start = [at[0], at[1], s.start[2]];
+        let p = plan_waypoints(&s, &cfg)?;
+        let info = PlanInfo {
+            start: at,
+            points: p.plan.points.iter().map(|q| [q.x, q.y]).collect(),
+            length_m: p.plan.metrics.length,
+            min_segment_clearance_m: p.min_segment_clearance,
+        };
+        Ok((mission_plan(datum, &p.waypoints), Some(info)))
+    }));
     let controller: Option<Box<dyn ThrustController>> = match args.control {
         Control::Thrusters => Some(Box::new(CoreController::new(
             scenario.clone(),
@@ -218,13 +230,26 @@ pub fn summary_text(args: &Args, planned: &PlannedPath, o: &Outcome) -> String {
         "rescue bridge: {} ({control} control, until {until})\n",
         if r.until_met { "MET" } else { "NOT MET" },
     ));
-    s.push_str(&format!(
-        "  plan          {} points, {:.1} m, {} waypoints, min segment clearance {:.2} m\n",
-        planned.plan.points.len(),
-        planned.plan.metrics.length,
-        planned.waypoints.len(),
-        planned.min_segment_clearance
-    ));
+    match &o.plan {
+        Some(p) => s.push_str(&format!(
+            "  plan          from N {:.2} E {:.2} (where the boat was): {} points, {:.1} m, \
+             {} waypoints, min segment clearance {:.2} m\n",
+            p.start[0],
+            p.start[1],
+            p.points.len(),
+            p.length_m,
+            r.waypoints,
+            p.min_segment_clearance_m
+        )),
+        None => s.push_str(&format!(
+            "  plan          (from the scenario's start) {} points, {:.1} m, {} waypoints, \
+             min segment clearance {:.2} m\n",
+            planned.plan.points.len(),
+            planned.plan.metrics.length,
+            planned.waypoints.len(),
+            planned.min_segment_clearance
+        )),
+    }
     s.push_str(&format!(
         "  mission       {} items, uploaded {} ({} of {} uploads), first in {}\n",
         r.mission_items,
@@ -363,8 +388,15 @@ pub fn run(args: Args) -> ExitCode {
             scenario: &scenario.name,
             control: args.control,
             until: args.until,
-            planned: planned.plan.points.iter().map(|p| [p.x, p.y]).collect(),
-            waypoints: planned.waypoints.iter().map(|p| [p.x, p.y]).collect(),
+            planned: match &outcome.plan {
+                Some(p) => p.points.clone(),
+                None => planned.plan.points.iter().map(|p| [p.x, p.y]).collect(),
+            },
+            waypoints: if outcome.mission_waypoints.is_empty() {
+                planned.waypoints.iter().map(|p| [p.x, p.y]).collect()
+            } else {
+                outcome.mission_waypoints.clone()
+            },
             outcome: &outcome,
         };
         if let Err(e) = write_json_atomic(path, &json) {

@@ -435,6 +435,8 @@ mod tests {
         Outcome {
             report: Default::default(),
             track,
+            plan: None,
+            mission_waypoints: Vec::new(),
             events: Vec::new(),
             vehicle_link: Default::default(),
             bad_packets: 0,
@@ -455,6 +457,7 @@ mod tests {
             .enumerate()
             .map(|(i, p)| TrackPoint {
                 t_s: i as f64 * 0.1,
+                vehicle_t_s: i as f64 * 0.1,
                 x: p.x,
                 y: p.y,
                 psi: 0.0,

@@ -3,7 +3,7 @@
 //! ```text
 //! rescue sitl [SCENARIO] --listen udpin:127.0.0.1:14550 [--listen tcpin:127.0.0.1:5760]
 //!             [--home LAT,LON[,ALT]] [--speedup K] [--sysid N] [--vessel FILE]
-//!             [--mission-request legacy|int] [--duration S] [--quiet]
+//!             [--mission-request legacy|int] [--quick-boot] [--duration S] [--quiet]
 //! rescue sitl [SCENARIO] --json-physics 127.0.0.1:9002 [--vessel FILE] [--duration S]
 //! ```
 //! With `--json-physics` the command is instead the physics backend of an ArduPilot SITL
@@ -24,6 +24,7 @@ use rescue_core::vessel::VesselParams;
 
 use crate::geo::Geodetic;
 use crate::link::Link;
+use crate::sitl::boot::BootConfig;
 use crate::sitl::json_physics::{self, JsonPhysics};
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
@@ -64,6 +65,12 @@ pub struct Args {
     /// refused with TEMPORARILY_REJECTED (an ArduPilot SITL needs about 40 s).
     #[arg(long, default_value_t = 0.0)]
     pub ekf_delay: f64,
+    /// No boot phase: ready at once, EKF origin = home = `--home`, no drift, faster stream
+    /// defaults (the behaviour before the strict boot). By default the boat boots as an
+    /// ArduPilot Rover SITL does: CALIBRATING, NO_SPACE for an early upload, arming refused
+    /// until 23 s and AUTO until 42 s (simulated), an EKF origin 4.7 m from home, 1 Hz streams.
+    #[arg(long)]
+    pub quick_boot: bool,
     /// Vessel file (TOML), instead of the scenario's (default: the Otter).
     #[arg(long)]
     pub vessel: Option<PathBuf>,
@@ -140,6 +147,11 @@ pub fn run(args: Args) -> ExitCode {
     cfg.mission.request_style = args.mission_request;
     cfg.params = params;
     cfg.ekf_delay = args.ekf_delay;
+    cfg.boot = if args.quick_boot {
+        BootConfig::quick()
+    } else {
+        BootConfig::ardupilot()
+    };
     let start = match &scenario {
         None => VesselState::default(),
         Some(s) => VesselState {
@@ -210,8 +222,17 @@ pub fn run(args: Args) -> ExitCode {
         }
         if !args.quiet {
             println!(
-                "boat: sysid {} home {} speedup {} vessel {} scenario {} (Ctrl-C to stop)",
-                args.sysid, home, args.speedup, vessel_name, scenario_name
+                "boat: sysid {} home {} speedup {} vessel {} scenario {} boot {} (Ctrl-C to stop)",
+                args.sysid,
+                home,
+                args.speedup,
+                vessel_name,
+                scenario_name,
+                if args.quick_boot {
+                    "quick"
+                } else {
+                    "ardupilot"
+                }
             );
         }
         let incoming = server::merge(receivers);

@@ -13,6 +13,7 @@ use tokio::task::JoinHandle;
 
 use crate::geo::Geodetic;
 use crate::link::{Link, LinkError};
+use crate::sitl::boot::BootConfig;
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
 use crate::sitl::server::{merge, serve, ServeOptions, ServeSummary};
@@ -34,6 +35,8 @@ pub struct SitlOptions {
     /// Simulated seconds before the boat has a position fix (arming and AUTO refused until
     /// then, as ArduPilot does before its EKF is ready).
     pub ekf_delay: f64,
+    /// The boot phase: strict ([`BootConfig::ardupilot`]) unless a test says otherwise.
+    pub boot: BootConfig,
 }
 
 impl SitlOptions {
@@ -48,6 +51,7 @@ impl SitlOptions {
             request_style: RequestStyle::Legacy,
             print_events: false,
             ekf_delay: 0.0,
+            boot: BootConfig::ardupilot(),
         }
     }
 }
@@ -100,6 +104,7 @@ pub async fn start_sitl(
     let mut cfg = VehicleConfig::new(opts.home);
     cfg.mission.request_style = opts.request_style;
     cfg.ekf_delay = opts.ekf_delay;
+    cfg.boot = opts.boot;
     if let Some(v) = vessel {
         cfg.params = v;
     }

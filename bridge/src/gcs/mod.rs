@@ -8,6 +8,8 @@
 //! - [`waypoints`]: path → waypoints whose segments stay clear of obstacles.
 //! - [`mission`]: mission items (waypoints, the home slot).
 //! - [`plan`]: scenario → planned path → waypoints → mission items about home.
+//! - [`ready`]: is the vehicle ready (booted, fix, EKF position, home, a position)?
+//! - [`rates`]: are the asked-for streams delivered (measured on the vehicle's clock)?
 //! - [`session`]: one run as a pure state machine: mission and thruster control, link loss.
 //! - [`thrusters`]: thruster control from telemetry with the core's controller (flow → T_d →
 //!   allocation → fitting).
@@ -17,6 +19,8 @@ pub mod command;
 pub mod harness;
 pub mod mission;
 pub mod plan;
+pub mod rates;
+pub mod ready;
 pub mod run;
 pub mod session;
 pub mod thrusters;

@@ -15,7 +15,7 @@ use serde::Serialize;
 use tokio::sync::watch;
 use tokio::time::{Instant, MissedTickBehavior};
 
-use super::session::{Event, Session, SessionReport, TrackPoint};
+use super::session::{Event, PlanInfo, Session, SessionReport, TrackPoint};
 use super::upload::{MissionUpload, UploadConfig, UploadError, UploadStats, UploadStatus};
 use crate::link::{Link, LinkCounts, LinkError};
 
@@ -107,8 +107,13 @@ impl PeriodStats {
 pub struct Outcome {
     /// The session's report.
     pub report: SessionReport,
-    /// The boat's track from telemetry.
+    /// The boat's track from telemetry (local NED about the bridge's datum).
     pub track: Vec<TrackPoint>,
+    /// The plan the mission was made from (from where the boat was when the vehicle was
+    /// ready), if one was made.
+    pub plan: Option<PlanInfo>,
+    /// The mission's waypoints, local NED about the datum, m (empty before it was made).
+    pub mission_waypoints: Vec<[f64; 2]>,
     /// Every event.
     pub events: Vec<Event>,
     /// Counters of the vehicle link (received, bad packets skipped, …).
@@ -278,6 +283,8 @@ pub async fn drive(
     Ok(Outcome {
         report: session.report().clone(),
         track: session.track().to_vec(),
+        plan: session.plan_info().cloned(),
+        mission_waypoints: session.mission().local.clone(),
         events,
         vehicle_link: counts,
         bad_packets: counts.bad,

@@ -6,7 +6,11 @@
 //! vehicle. Human-readable events (also sent to a ground station as STATUSTEXT) are drained with
 //! [`Session::take_events`].
 //!
-//! Flow: wait for the vehicle's heartbeat → upload the mission → arm → set the mode (AUTO for
+//! Flow: wait for the vehicle's heartbeat → wait until it is ready ([`super::ready`]: booted, a
+//! 3-D fix, the EKF's position, home, a position in the bridge's frame; asking for home, the EKF
+//! origin and the streams meanwhile) → plan from where the boat is → upload the mission (an
+//! upload refused as NO_SPACE or DENIED is "not yet": asked again, a bounded number of times)
+//! → arm → set the mode (AUTO for
 //! mission control, MANUAL for thruster control; retried while the autopilot refuses) → run:
 //! follow the autopilot's progress, or close the loop from telemetry and stream thruster commands
 //! → at the goal, stop (zero thrust, HOLD). No heartbeat for [`LINK_TIMEOUT`]: zero thrust and
@@ -16,8 +20,8 @@
 use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavMessage, MavResult, MavSeverity, MISSION_ITEM_INT_DATA, RC_CHANNELS_OVERRIDE_DATA,
-    SET_ACTUATOR_CONTROL_TARGET_DATA,
+    MavCmd, MavMessage, MavMissionResult, MavResult, MavSeverity, MISSION_ITEM_INT_DATA,
+    RC_CHANNELS_OVERRIDE_DATA, SET_ACTUATOR_CONTROL_TARGET_DATA,
 };
 use mavlink::MavHeader;
 use rescue_core::Vec3;
@@ -25,9 +29,36 @@ use serde::Serialize;
 
 use super::command::{CommandConfig, CommandRequest, CommandStatus};
 use super::mission::mission_items;
-use super::upload::{MissionUpload, UploadConfig, UploadStats, UploadStatus};
+use super::rates::{RateMonitor, RateRequest};
+use super::upload::{MissionUpload, UploadConfig, UploadError, UploadStats, UploadStatus};
 use super::vehicle::{mode, LinkState, VehicleView, LINK_TIMEOUT};
 use crate::geo::Geodetic;
+
+/// Message ids of the streams the bridge asks for.
+pub mod stream {
+    /// GPS_GLOBAL_ORIGIN.
+    pub const GPS_GLOBAL_ORIGIN: u32 = 49;
+    /// ATTITUDE.
+    pub const ATTITUDE: u32 = 30;
+    /// LOCAL_POSITION_NED.
+    pub const LOCAL_POSITION_NED: u32 = 32;
+    /// GLOBAL_POSITION_INT.
+    pub const GLOBAL_POSITION_INT: u32 = 33;
+    /// HOME_POSITION.
+    pub const HOME_POSITION: u32 = 242;
+
+    /// The message's name.
+    pub fn name(id: u32) -> String {
+        match id {
+            GPS_GLOBAL_ORIGIN => "GPS_GLOBAL_ORIGIN".into(),
+            ATTITUDE => "ATTITUDE".into(),
+            LOCAL_POSITION_NED => "LOCAL_POSITION_NED".into(),
+            GLOBAL_POSITION_INT => "GLOBAL_POSITION_INT".into(),
+            HOME_POSITION => "HOME_POSITION".into(),
+            other => format!("message {other}"),
+        }
+    }
+}
 
 /// Who steers the boat.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -105,6 +136,21 @@ pub struct SessionConfig {
     pub resync_wait: Duration,
     /// The bridge's own system id (acks addressed to other systems are not ours).
     pub own_system: u8,
+    /// The bridge's datum (`--home`): the origin of its local frame. None: the vehicle's first
+    /// HOME_POSITION.
+    pub datum: Option<Geodetic>,
+    /// Rate of the feedback streams thruster control asks for, Hz of vehicle time.
+    pub feedback_hz: f64,
+    /// Thruster control does not close the loop on a position or attitude older than this
+    /// (bridge time): it holds the boat (zero thrust) and says so.
+    pub stale_after: Duration,
+    /// ... nor on positions delivered at less than this, Hz of vehicle time.
+    pub min_feedback_hz: f64,
+    /// An upload the vehicle refuses as not ready (NO_SPACE, DENIED) is asked again after this
+    /// pause ...
+    pub not_ready_pause: Duration,
+    /// ... at most this many times.
+    pub not_ready_retries: u32,
 }
 
 impl SessionConfig {
@@ -121,6 +167,12 @@ impl SessionConfig {
             retry_pause: Duration::from_millis(1000),
             resync_wait: Duration::from_millis(2500),
             own_system: 255,
+            datum: None,
+            feedback_hz: 20.0,
+            stale_after: Duration::from_millis(500),
+            min_feedback_hz: 4.0,
+            not_ready_pause: Duration::from_secs(2),
+            not_ready_retries: 15,
         }
     }
 }
@@ -136,15 +188,30 @@ pub struct MissionPlan {
     pub local: Vec<[f64; 2]>,
 }
 
-/// Builds the mission once home is known (when `--home` was not given, from the vehicle's
-/// HOME_POSITION).
-pub type MissionBuilder = Box<dyn FnMut(Geodetic) -> MissionPlan + Send>;
+/// The planned path behind a mission (for the summary).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PlanInfo {
+    /// Where the plan starts (the boat's position when it was made), local NED m.
+    pub start: [f64; 2],
+    /// The path's points, local NED m.
+    pub points: Vec<[f64; 2]>,
+    /// Its length, m.
+    pub length_m: f64,
+    /// The smallest clearance of the waypoint segments, m.
+    pub min_segment_clearance_m: f64,
+}
+
+/// Builds the mission once the vehicle is ready: from the datum (`--home`, or the vehicle's
+/// HOME_POSITION) and where the boat is then (local NED about the datum, m). An error (the
+/// planner cannot reach the goal from there) ends the run.
+pub type MissionBuilder =
+    Box<dyn FnMut(Geodetic, [f64; 2]) -> Result<(MissionPlan, Option<PlanInfo>), String> + Send>;
 
 /// Where the mission comes from.
 pub enum MissionSource {
     /// Built already (home given).
     Ready(MissionPlan),
-    /// Built from the vehicle's home.
+    /// Built once the vehicle is ready, from the datum and the boat's position.
     FromHome(MissionBuilder),
 }
 
@@ -184,7 +251,9 @@ impl Event {
 pub struct TrackPoint {
     /// Bridge clock, s.
     pub t_s: f64,
-    /// North, m.
+    /// The vehicle's clock of the sample (`time_boot_ms`), s.
+    pub vehicle_t_s: f64,
+    /// North of the bridge's datum, m.
     pub x: f64,
     /// East, m.
     pub y: f64,
@@ -248,14 +317,28 @@ pub struct SessionReport {
     pub arrival_time_s: Option<f64>,
     /// Which thruster message was used.
     pub thruster_output: Option<ThrusterOutput>,
+    /// Bridge clock when the vehicle was first ready, s.
+    pub ready_time_s: Option<f64>,
+    /// Uploads the vehicle refused as not ready (NO_SPACE, DENIED), asked again.
+    pub not_ready_uploads: u32,
+    /// Stream requests repeated because a stream was delivered short.
+    pub rate_requests_repeated: u32,
+    /// Times thruster control held the boat on stale or slow feedback.
+    pub stale_holds: u32,
+    /// Positions the bridge could not place in its frame (no datum, no origin, 0/0).
+    pub positions_dropped: u64,
+    /// Where the boat was when the plan was made, local NED about the datum, m.
+    pub plan_start: Option<[f64; 2]>,
 }
 
 #[derive(Debug)]
 enum Stage {
     WaitVehicle,
-    /// Asking for HOME_POSITION; next request at.
-    Home(Duration),
+    /// Waiting until the vehicle is ready; next requests at, next "waiting for" note at.
+    Readying(Duration, Duration),
     Upload(Box<MissionUpload>, Duration),
+    /// The vehicle refused the upload as not ready; upload again at.
+    RetryUpload(Duration),
     Arm(Option<CommandRequest>, Duration),
     Mode(Option<CommandRequest>, Duration),
     Run,
@@ -268,8 +351,9 @@ impl Stage {
     fn name(&self) -> &'static str {
         match self {
             Stage::WaitVehicle => "waiting for vehicle",
-            Stage::Home(_) => "waiting for home",
+            Stage::Readying(..) => "waiting until the vehicle is ready",
             Stage::Upload(..) => "uploading",
+            Stage::RetryUpload(_) => "vehicle not ready for the mission",
             Stage::Arm(..) => "arming",
             Stage::Mode(..) => "setting mode",
             Stage::Run => "running",
@@ -301,6 +385,16 @@ pub struct Session {
     /// The link was lost in the middle of an upload: whatever the vehicle holds on its return
     /// was never acknowledged to us, so upload again.
     upload_cut: bool,
+    /// The wanted streams and their delivered rates.
+    rates: RateMonitor,
+    /// After a link loss: once ready again, resynchronise instead of planning.
+    resuming: bool,
+    /// Thruster control is holding the boat on stale feedback.
+    holding: bool,
+    /// STATUSTEXTs seen when the current command was sent (a refusal quotes the newer ones).
+    texts_mark: usize,
+    /// The planned path behind the mission, when the builder made one.
+    plan_info: Option<PlanInfo>,
 }
 
 impl std::fmt::Debug for Session {
@@ -340,6 +434,17 @@ impl Session {
             waypoints: plan.waypoints.len(),
             ..Default::default()
         };
+        let fb = cfg.feedback_hz;
+        let wanted: Vec<(u32, f64)> = match cfg.control {
+            // the bridge's own picture of the boat (collisions, arrival)
+            Control::Mission => vec![(stream::GLOBAL_POSITION_INT, 5.0)],
+            Control::Thrusters => vec![
+                (stream::GLOBAL_POSITION_INT, fb),
+                (stream::LOCAL_POSITION_NED, fb),
+                (stream::ATTITUDE, fb),
+            ],
+        };
+        let rates = RateMonitor::new(&wanted);
         Self {
             cfg,
             plan,
@@ -355,7 +460,17 @@ impl Session {
             output: None,
             run_since: Duration::ZERO,
             upload_cut: false,
+            rates,
+            resuming: false,
+            holding: false,
+            texts_mark: 0,
+            plan_info: None,
         }
+    }
+
+    /// The planned path behind the mission, once planned from where the boat was.
+    pub fn plan_info(&self) -> Option<&PlanInfo> {
+        self.plan_info.as_ref()
     }
 
     /// The vehicle as seen so far.
@@ -465,19 +580,62 @@ impl Session {
         out
     }
 
-    /// Thruster control closes the loop on LOCAL_POSITION_NED and ATTITUDE: ask for them at
-    /// 20 Hz (MAV_CMD_SET_MESSAGE_INTERVAL; the acks are not waited for).
-    fn telemetry_requests(&self, now: Duration) -> Vec<MavMessage> {
-        if self.cfg.control != Control::Thrusters {
-            return Vec::new();
-        }
+    /// The streams the bridge needs (thruster control: its feedback at
+    /// [`SessionConfig::feedback_hz`]; mission control: its own picture of the boat), asked
+    /// with MAV_CMD_SET_MESSAGE_INTERVAL, and asked again while delivered short
+    /// ([`super::rates`]; the acks are not waited for).
+    fn rate_requests(&mut self, now: Duration) -> Vec<MavMessage> {
+        let due = self.rates.due(now);
+        self.report.rate_requests_repeated = self.rates.repeats;
         let (sys, comp) = self.target();
-        [32.0f32, 30.0] // LOCAL_POSITION_NED, ATTITUDE
-            .iter()
-            .flat_map(|&id| {
+        let mut out = Vec::new();
+        for RateRequest {
+            id,
+            hz,
+            delivered_hz,
+        } in due
+        {
+            if let Some(d) = delivered_hz {
+                self.event(
+                    now,
+                    true,
+                    format!(
+                        "{} delivered at {d:.1} Hz, asked {hz:.0} Hz: asking again",
+                        stream::name(id)
+                    ),
+                );
+            }
+            out.extend(
                 CommandRequest::new(
                     MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
-                    [id, 50_000.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    [id as f32, (1e6 / hz) as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    sys,
+                    comp,
+                    self.cfg.command,
+                )
+                .start(now),
+            );
+        }
+        out
+    }
+
+    /// While waiting for readiness: ask for what the vehicle does not stream by itself (home,
+    /// the EKF origin an ArduPilot's LOCAL_POSITION_NED is about).
+    fn readiness_requests(&self, now: Duration) -> Vec<MavMessage> {
+        let (sys, comp) = self.target();
+        let mut ids = Vec::new();
+        if self.view.home.is_none() {
+            ids.push(stream::HOME_POSITION);
+        }
+        let ardupilot = self.view.identity.is_some_and(|i| i.has_home_slot());
+        if ardupilot && self.view.origin.is_none() {
+            ids.push(stream::GPS_GLOBAL_ORIGIN);
+        }
+        ids.into_iter()
+            .flat_map(|id| {
+                CommandRequest::new(
+                    MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                    [id as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
                     sys,
                     comp,
                     self.cfg.command,
@@ -487,13 +645,95 @@ impl Session {
             .collect()
     }
 
-    fn start_upload(&mut self, now: Duration) -> Vec<MavMessage> {
-        let mut pre = self.telemetry_requests(now);
-        pre.extend(self.start_upload_items(now));
-        pre
+    /// Readiness: ask, check, note what is missing every 10 s; once ready, plan from where
+    /// the boat is and upload (or, after a link loss, resynchronise).
+    fn step_readying(&mut self, now: Duration) -> Vec<MavMessage> {
+        let Stage::Readying(next_ask, next_note) = &mut self.stage else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        let ask = now >= *next_ask;
+        if ask {
+            *next_ask = now + Duration::from_secs(2);
+        }
+        let note = now >= *next_note;
+        if note {
+            *next_note = now + Duration::from_secs(10);
+        }
+        if ask {
+            out.extend(self.readiness_requests(now));
+        }
+        if self.view.datum.is_none() {
+            if let Some(home) = self.view.home {
+                self.view.set_datum(home);
+                self.event(
+                    now,
+                    false,
+                    format!("home {home}: the bridge's frame is about it"),
+                );
+            }
+        }
+        let missing = super::ready::missing(&self.view);
+        if missing.is_empty() {
+            out.extend(self.on_ready(now));
+        } else if note {
+            self.event(
+                now,
+                false,
+                format!("waiting for the vehicle: {}", missing.join("; ")),
+            );
+        }
+        out
     }
 
-    fn start_upload_items(&mut self, now: Duration) -> Vec<MavMessage> {
+    fn on_ready(&mut self, now: Duration) -> Vec<MavMessage> {
+        let t = self.view.telemetry;
+        let here = [t.x, t.y];
+        self.report.ready_time_s.get_or_insert(secs(now));
+        self.event(
+            now,
+            false,
+            format!(
+                "vehicle ready: boat at N {:.2} E {:.2} m ({:?}); EKF origin {}",
+                here[0],
+                here[1],
+                t.source,
+                self.view
+                    .origin
+                    .map_or("not sent".to_string(), |o| o.to_string())
+            ),
+        );
+        if self.resuming {
+            self.resuming = false;
+            self.stage = Stage::Resync(now);
+            return Vec::new();
+        }
+        if let Some(mut b) = self.builder.take() {
+            let datum = self.view.datum.expect("ready implies a datum");
+            match b(datum, here) {
+                Ok((plan, info)) => {
+                    self.report.waypoints = plan.waypoints.len();
+                    self.report.plan_start = Some(here);
+                    self.plan = plan;
+                    self.plan_info = info;
+                }
+                Err(e) => {
+                    self.finish(
+                        now,
+                        false,
+                        Some(format!(
+                            "cannot plan from where the boat is (N {:.2} E {:.2}): {e}",
+                            here[0], here[1]
+                        )),
+                    );
+                    return Vec::new();
+                }
+            }
+        }
+        self.start_upload(now)
+    }
+
+    fn start_upload(&mut self, now: Duration) -> Vec<MavMessage> {
         let (sys, comp) = self.target();
         let items = mission_items(
             self.plan.home.clone(),
@@ -528,6 +768,7 @@ impl Session {
     }
 
     fn start_run(&mut self, now: Duration) -> Vec<MavMessage> {
+        self.holding = false;
         let what = match self.cfg.control {
             Control::Mission => "AUTO: following the mission",
             Control::Thrusters => "driving the thrusters",
@@ -574,6 +815,7 @@ impl Session {
                 let mut c = c.from_system(own);
                 let out = c.start(now);
                 *slot = Some(c);
+                self.texts_mark = self.view.statustexts.len();
                 Next::Wait(out)
             }
             None => Next::Wait(Vec::new()),
@@ -610,10 +852,21 @@ impl Session {
             }
             Next::Refused(status) => {
                 self.report.refusals += 1;
-                let why = match status {
+                let mut why = match status {
                     CommandStatus::Acked(r) => format!("{r:?}"),
                     _ => "no answer".to_string(),
                 };
+                // the vehicle's reason (ArduPilot: "PreArm: ...", "Flight mode change failed")
+                let said: Vec<&str> = self
+                    .view
+                    .statustexts
+                    .iter()
+                    .skip(self.texts_mark)
+                    .map(|(_, t)| t.as_str())
+                    .collect();
+                if !said.is_empty() {
+                    why.push_str(&format!(": \"{}\"", said.join("\"; \"")));
+                }
                 self.event(now, true, format!("{what} refused ({why}); retrying"));
                 Vec::new()
             }
@@ -708,12 +961,25 @@ impl Session {
         msg: &MavMessage,
     ) -> Vec<MavMessage> {
         let was = self.view.link(now);
+        let positions = self.view.telemetry.position_count;
         let heartbeat = self.view.on_message(now, header, msg);
         let mut out = Vec::new();
         if self.view.identity.is_none() || header.system_id != u32::from(self.target().0) {
             return out;
         }
-        if let MavMessage::LOCAL_POSITION_NED(_) = msg {
+        self.report.positions_dropped = self.view.positions_dropped;
+        let stamped = match msg {
+            MavMessage::GLOBAL_POSITION_INT(p) => {
+                Some((stream::GLOBAL_POSITION_INT, p.time_boot_ms))
+            }
+            MavMessage::LOCAL_POSITION_NED(p) => Some((stream::LOCAL_POSITION_NED, p.time_boot_ms)),
+            MavMessage::ATTITUDE(a) => Some((stream::ATTITUDE, a.time_boot_ms)),
+            _ => None,
+        };
+        if let Some((id, ms)) = stamped {
+            self.rates.on_message(now, id, f64::from(ms) / 1000.0);
+        }
+        if self.view.telemetry.position_count > positions {
             self.on_position(now);
         }
         if heartbeat && was == LinkState::Lost {
@@ -734,22 +1000,11 @@ impl Session {
                         if id.has_home_slot() { "yes" } else { "no" }
                     ),
                 );
-                out = if self.builder.is_some() {
-                    self.stage = Stage::Home(now);
-                    self.event(now, false, "asking the vehicle for its home position");
-                    self.on_tick_stage(now)
-                } else {
-                    self.start_upload(now)
-                };
-            }
-            Stage::Home(_) if matches!(msg, MavMessage::HOME_POSITION(_)) => {
-                let home = self.view.home.expect("set from HOME_POSITION");
-                if let Some(mut b) = self.builder.take() {
-                    self.plan = b(home);
-                    self.report.waypoints = self.plan.waypoints.len();
+                if let Some(d) = self.cfg.datum {
+                    self.view.set_datum(d);
                 }
-                self.event(now, false, format!("home {home}"));
-                out = self.start_upload(now);
+                self.stage = Stage::Readying(now, now);
+                out = self.on_tick_stage(now);
             }
             Stage::Upload(up, started) => {
                 let started = *started;
@@ -761,8 +1016,11 @@ impl Session {
                 out = self.on_tick_stage(now);
             }
             Stage::Lost if heartbeat => {
+                // a restarted vehicle boots again: wait until it is ready, then resynchronise
                 self.view.reset_mission_state();
-                self.stage = Stage::Resync(now);
+                self.rates.reset();
+                self.resuming = true;
+                self.stage = Stage::Readying(now, now + Duration::from_secs(10));
             }
             _ => {}
         }
@@ -793,8 +1051,48 @@ impl Session {
                     self.start_arm(now)
                 }
             }
+            UploadStatus::Failed(UploadError::Rejected(r))
+                if matches!(
+                    r,
+                    MavMissionResult::MAV_MISSION_NO_SPACE | MavMissionResult::MAV_MISSION_DENIED
+                ) && self.report.not_ready_uploads < self.cfg.not_ready_retries =>
+            {
+                // ArduPilot's mission store is not up while it boots ("Only 0 items are
+                // supported"); a second uploader is DENIED: not a verdict, ask again later
+                self.report.not_ready_uploads += 1;
+                let said = self
+                    .view
+                    .last_text()
+                    .map_or(String::new(), |t| format!(", \"{t}\""));
+                let pause = self.cfg.not_ready_pause;
+                self.event(
+                    now,
+                    true,
+                    format!(
+                        "vehicle refused the mission ({r:?}{said}): not ready yet, \
+                         uploading again in {:.0} s ({}/{})",
+                        pause.as_secs_f64(),
+                        self.report.not_ready_uploads,
+                        self.cfg.not_ready_retries
+                    ),
+                );
+                self.stage = Stage::RetryUpload(now + pause);
+                Vec::new()
+            }
             UploadStatus::Failed(e) => {
-                self.finish(now, false, Some(format!("mission upload failed: {e}")));
+                let tries = if self.report.not_ready_uploads > 0 {
+                    format!(
+                        " (after {} refusals as not ready)",
+                        self.report.not_ready_uploads
+                    )
+                } else {
+                    String::new()
+                };
+                self.finish(
+                    now,
+                    false,
+                    Some(format!("mission upload failed: {e}{tries}")),
+                );
                 Vec::new()
             }
             _ => Vec::new(),
@@ -809,9 +1107,13 @@ impl Session {
                 c.reset();
             }
         }
+        let went_back = t.time_s < self.last_vehicle_time - 0.5;
+        let gap = t.time_s - self.last_vehicle_time;
         self.last_vehicle_time = t.time_s;
+        let prev = self.track.last().copied();
         self.track.push(TrackPoint {
             t_s: secs(now),
+            vehicle_t_s: t.time_s,
             x: t.x,
             y: t.y,
             psi: t.psi,
@@ -820,7 +1122,18 @@ impl Session {
         let r = &mut self.report;
         r.min_distance_to_goal_m = Some(r.min_distance_to_goal_m.map_or(d, |m: f64| m.min(d)));
         if let Some(f) = &self.clearance {
-            let c = f(&Vec3::new(t.x, t.y, 0.0));
+            // the track between two samples is the straight line between them (the boat cannot
+            // jump): a run whose track crossed an obstacle between samples collided too; not
+            // across a restart or a long gap (link loss), where the boat may have been moved
+            let here = Vec3::new(t.x, t.y, 0.0);
+            let mut c = f(&here);
+            if let Some(p) = prev.filter(|_| !went_back && gap <= 2.0) {
+                let from = Vec3::new(p.x, p.y, 0.0);
+                let n = ((here - from).norm() / 0.05).ceil().min(2000.0) as usize;
+                for k in 1..n {
+                    c = c.min(f(&(from + (here - from) * (k as f64 / n as f64))));
+                }
+            }
             r.min_clearance_m = Some(r.min_clearance_m.map_or(c, |m: f64| m.min(c)));
             if c < 0.0 && !r.collided {
                 r.collided = true;
@@ -837,20 +1150,9 @@ impl Session {
     }
 
     fn on_tick_stage(&mut self, now: Duration) -> Vec<MavMessage> {
-        let (sys, comp) = self.target();
         match &mut self.stage {
-            Stage::Home(next) if now >= *next => {
-                *next = now + Duration::from_secs(1);
-                // MAV_CMD_REQUEST_MESSAGE(HOME_POSITION = 242); the ack is not needed
-                let mut c = CommandRequest::new(
-                    MavCmd::MAV_CMD_REQUEST_MESSAGE,
-                    [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                    sys,
-                    comp,
-                    self.cfg.command,
-                );
-                c.start(now)
-            }
+            Stage::Readying(..) => self.step_readying(now),
+            Stage::RetryUpload(at) if now >= *at => self.start_upload(now),
             Stage::Upload(up, started) => {
                 let started = *started;
                 let mut out = up.on_tick(now);
@@ -877,8 +1179,8 @@ impl Session {
         let link = self.view.link(now);
         let active = !matches!(
             self.stage,
-            Stage::WaitVehicle | Stage::Home(_) | Stage::Lost
-        );
+            Stage::WaitVehicle | Stage::Readying(..) | Stage::Lost
+        ) || (self.resuming && matches!(self.stage, Stage::Readying(..)));
         if active && link == LinkState::Lost {
             self.report.link_losses += 1;
             self.event(
@@ -894,7 +1196,12 @@ impl Session {
             self.stage = Stage::Lost;
             return out;
         }
-        let mut out = self.on_tick_stage(now);
+        let mut out = if matches!(self.stage, Stage::WaitVehicle | Stage::Lost) {
+            Vec::new()
+        } else {
+            self.rate_requests(now)
+        };
+        out.extend(self.on_tick_stage(now));
         match self.stage {
             Stage::Lost if self.cfg.control == Control::Thrusters => {
                 // keep the thrusters at zero in case the vehicle hears us
@@ -952,7 +1259,8 @@ impl Session {
             let d = self.distance_to_goal();
             self.event(now, false, format!("arrived: {d:.2} m from the goal"));
             let out = self.stop_messages(now);
-            let met = self.cfg.until == Until::Arrived;
+            // a run whose track crossed an obstacle is never met
+            let met = self.cfg.until == Until::Arrived && !self.report.collided;
             self.finish(now, met, None);
             return out;
         }
@@ -973,14 +1281,66 @@ impl Session {
         if self.cfg.control == Control::Mission {
             return Vec::new();
         }
+        if let Some(why) = self.feedback_problem(now) {
+            if !self.holding {
+                self.holding = true;
+                self.report.stale_holds += 1;
+                self.event(
+                    now,
+                    true,
+                    format!("{why}: not closing the loop on it; holding the boat (zero thrust)"),
+                );
+            }
+            return self
+                .thrust_message(now, &self.zero_command())
+                .into_iter()
+                .collect();
+        }
+        if self.holding {
+            self.holding = false;
+            self.event(now, false, "feedback fresh again: closing the loop");
+        }
         let cmd = match self.controller.as_mut() {
-            Some(c) if t.has_position && t.has_attitude => {
+            Some(c) => {
                 let (u, v) = t.body_velocity();
                 c.command(t.time_s, [t.x, t.y, t.psi], [u, v, t.r])
             }
-            _ => self.zero_command(),
+            None => self.zero_command(),
         };
         self.thrust_message(now, &cmd).into_iter().collect()
+    }
+
+    /// Why the thruster loop must not close on the feedback now, if it must not: no position
+    /// or attitude yet, one older than [`SessionConfig::stale_after`], or positions delivered
+    /// at less than [`SessionConfig::min_feedback_hz`] (after the first rate window).
+    fn feedback_problem(&self, now: Duration) -> Option<String> {
+        let t = &self.view.telemetry;
+        let age = |at: Option<Duration>| at.map(|a| now.saturating_sub(a));
+        match (age(t.position_at), age(t.attitude_at)) {
+            (None, _) => return Some("no position yet".into()),
+            (_, None) => return Some("no attitude yet".into()),
+            (Some(p), Some(a)) if p.max(a) > self.cfg.stale_after => {
+                return Some(format!(
+                    "feedback stale (position {:.2} s, attitude {:.2} s old)",
+                    p.as_secs_f64(),
+                    a.as_secs_f64()
+                ))
+            }
+            _ => {}
+        }
+        if now.saturating_sub(self.run_since) < super::rates::WINDOW {
+            return None;
+        }
+        let hz = [stream::GLOBAL_POSITION_INT, stream::LOCAL_POSITION_NED]
+            .iter()
+            .filter_map(|&id| self.rates.delivered_hz(id, now))
+            .fold(0.0, f64::max);
+        (hz < self.cfg.min_feedback_hz).then(|| {
+            format!(
+                "positions at {hz:.1} Hz (need at least {:.0} Hz)",
+                self.cfg.min_feedback_hz
+            )
+        })
     }
 }
 
@@ -990,9 +1350,10 @@ mod tests {
     use super::*;
     use crate::gcs::mission::{home_item, waypoint_item};
     use mavlink::dialects::ardupilotmega::{
-        MavAutopilot, MavCmd, MavMissionResult, MavMissionType, MavModeFlag, MavState, MavType,
-        ATTITUDE_DATA, COMMAND_ACK_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA,
-        LOCAL_POSITION_NED_DATA, MISSION_ACK_DATA, MISSION_CURRENT_DATA, MISSION_REQUEST_DATA,
+        GpsFixType, MavAutopilot, MavCmd, MavMissionResult, MavMissionType, MavModeFlag, MavState,
+        MavType, ATTITUDE_DATA, COMMAND_ACK_DATA, EKF_STATUS_REPORT_DATA, GLOBAL_POSITION_INT_DATA,
+        GPS_RAW_INT_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA, LOCAL_POSITION_NED_DATA,
+        MISSION_ACK_DATA, MISSION_CURRENT_DATA, MISSION_REQUEST_DATA,
     };
 
     /// A scripted vehicle: serves the mission protocol, acks commands (refusing AUTO a few
@@ -1011,6 +1372,8 @@ mod tests {
         silent: bool,
         /// Stores an uploaded mission but its MISSION_ACK gets lost.
         lose_acks: bool,
+        /// Refuses this many uploads with NO_SPACE (its mission store not up yet).
+        no_space: u32,
     }
 
     impl FakeVehicle {
@@ -1027,6 +1390,7 @@ mod tests {
                 thrust_msgs: Vec::new(),
                 silent: false,
                 lose_acks: false,
+                no_space: 0,
             }
         }
 
@@ -1053,6 +1417,10 @@ mod tests {
             })
         }
 
+        fn home() -> Geodetic {
+            Geodetic::from_e7(123_456_789, 98_765_432, 5000)
+        }
+
         fn home_slot(&self) -> u16 {
             u16::from(self.autopilot == MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA)
         }
@@ -1062,6 +1430,24 @@ mod tests {
                 return Vec::new();
             }
             match msg {
+                MavMessage::MISSION_COUNT(_) if self.no_space > 0 => {
+                    self.no_space -= 1;
+                    vec![
+                        MavMessage::STATUSTEXT(mavlink::dialects::ardupilotmega::STATUSTEXT_DATA {
+                            severity: MavSeverity::MAV_SEVERITY_WARNING,
+                            text: "Only 0 items are supported".into(),
+                            id: 0,
+                            chunk_seq: 0,
+                        }),
+                        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                            target_system: 255,
+                            target_component: 190,
+                            mavtype: MavMissionResult::MAV_MISSION_NO_SPACE,
+                            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                            opaque_id: 0,
+                        }),
+                    ]
+                }
                 MavMessage::MISSION_COUNT(c) => {
                     self.count = Some(c.count);
                     self.next_request = 0;
@@ -1161,15 +1547,39 @@ mod tests {
                 self.pos[0] += d[0] / n * s;
                 self.pos[1] += d[1] / n * s;
             }
+            let here = crate::geo::LocalFrame::new(Self::home()).to_geodetic([
+                self.pos[0],
+                self.pos[1],
+                0.0,
+            ]);
             let mut out = vec![
+                // about an EKF origin the vehicle never names: the bridge must not use it
                 MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
                     time_boot_ms: t.as_millis() as u32,
-                    x: self.pos[0] as f32,
+                    x: self.pos[0] as f32 + 100.0,
                     y: self.pos[1] as f32,
+                    ..Default::default()
+                }),
+                MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                    time_boot_ms: t.as_millis() as u32,
+                    lat: here.lat_e7(),
+                    lon: here.lon_e7(),
                     ..Default::default()
                 }),
                 MavMessage::ATTITUDE(ATTITUDE_DATA::default()),
             ];
+            if t.as_millis().is_multiple_of(500) {
+                out.push(MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+                    fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+                    ..Default::default()
+                }));
+                if self.home_slot() == 1 {
+                    out.push(MavMessage::EKF_STATUS_REPORT(EKF_STATUS_REPORT_DATA {
+                        flags: crate::gcs::ready::ekf_needed(),
+                        ..Default::default()
+                    }));
+                }
+            }
             if t.as_millis().is_multiple_of(1000) {
                 out.push(self.heartbeat());
                 if let Some(n) = self.mission_len {
@@ -1274,15 +1684,63 @@ mod tests {
     }
 
     #[test]
+    fn no_space_while_booting_is_not_yet_and_the_upload_is_asked_again() {
+        let goal = [30.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        v.no_space = 2;
+        run(&mut s, &mut v, goal, 60, |_, _| {});
+        let r = s.report();
+        assert!(r.until_met && r.arrived, "{r:?}");
+        assert_eq!(r.not_ready_uploads, 2);
+        assert_eq!((r.uploads_started, r.uploads_done), (3, 1));
+        let events: Vec<String> = s.take_events().into_iter().map(|e| e.text).collect();
+        assert!(
+            events
+                .iter()
+                .any(|e| e.contains("NO_SPACE") && e.contains("Only 0 items are supported")),
+            "{events:?}"
+        );
+        // bounded: a vehicle that never takes a mission ends the run with a clear message
+        let mut s = mission_session(Until::Uploaded, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        v.no_space = u32::MAX;
+        run(&mut s, &mut v, goal, 60, |_, _| {});
+        let r = s.report();
+        assert!(!r.until_met);
+        let f = r.failure.clone().unwrap();
+        assert!(f.contains("NO_SPACE") && f.contains("15 refusals"), "{f}");
+    }
+
+    #[test]
+    fn a_track_crossing_an_obstacle_between_samples_is_never_met() {
+        // a thin wall across the route at x = 15.5: no sample (1 m apart) lies inside it
+        let goal = [30.0, 0.0];
+        let mut s = Session::new(
+            SessionConfig::new(Control::Mission, Until::Arrived, goal, 1.0),
+            MissionSource::Ready(plan()),
+            None,
+            Some(Box::new(|p: &Vec3| (p.x - 15.5).abs() - 0.1)),
+        );
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        v.auto_refusals = 0;
+        run(&mut s, &mut v, goal, 60, |_, _| {});
+        let r = s.report();
+        assert!(r.collided && !r.until_met, "{r:?}");
+        assert!(r.min_clearance_m.unwrap() < 0.0);
+        assert!(s.track().iter().all(|p| (p.x - 15.5).abs() > 0.1));
+    }
+
+    #[test]
     fn px4_gets_no_home_slot_and_until_uploaded_stops_there() {
         let goal = [30.0, 0.0];
         let homes = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
         let seen = homes.clone();
         let mut s = Session::new(
             SessionConfig::new(Control::Mission, Until::Uploaded, goal, 1.0),
-            MissionSource::FromHome(Box::new(move |h| {
+            MissionSource::FromHome(Box::new(move |h, _at| {
                 seen.lock().unwrap().push(h);
-                plan()
+                Ok((plan(), None))
             })),
             None,
             None,

@@ -1,12 +1,23 @@
 //! What the bridge knows about the vehicle: identity from its heartbeat, link state, and the
 //! latest telemetry, updated by a pure [`VehicleView::on_message`].
+//!
+//! **Frames.** The bridge keeps its own frame: local NED about its *datum* (the plan's home:
+//! `--home`, or the vehicle's first HOME_POSITION), set with [`VehicleView::set_datum`]. Every
+//! position is converted into it on the WGS-84 ellipsoid: GLOBAL_POSITION_INT directly, and
+//! LOCAL_POSITION_NED only together with GPS_GLOBAL_ORIGIN, because an ArduPilot's local frame
+//! is about its EKF origin, which is neither home nor the SITL's `--home` (4.7 m away in the
+//! measured motorboat runs). Without a datum, or a LOCAL_POSITION_NED without an origin, or a
+//! GLOBAL_POSITION_INT at latitude and longitude 0 (what ArduPilot sends before its EKF has a
+//! position), there is no position.
 
 use std::time::Duration;
 
-use mavlink::dialects::ardupilotmega::{MavAutopilot, MavMessage, MavModeFlag, MavType};
+use mavlink::dialects::ardupilotmega::{
+    EkfStatusFlags, GpsFixType, MavAutopilot, MavMessage, MavModeFlag, MavState, MavType,
+};
 use mavlink::MavHeader;
 
-use crate::geo::Geodetic;
+use crate::geo::{Geodetic, LocalFrame};
 
 /// Rover custom modes (ArduPilot numbering; `rescue sitl` uses the same).
 pub mod mode {
@@ -18,6 +29,8 @@ pub mod mode {
     pub const AUTO: u32 = 10;
     /// GUIDED.
     pub const GUIDED: u32 = 15;
+    /// INITIALISING: an ArduPilot Rover still booting.
+    pub const INITIALISING: u32 = 16;
 
     /// The mode's name.
     pub fn name(mode: u32) -> String {
@@ -26,6 +39,7 @@ pub mod mode {
             HOLD => "HOLD".into(),
             AUTO => "AUTO".into(),
             GUIDED => "GUIDED".into(),
+            INITIALISING => "INITIALISING".into(),
             other => format!("mode {other}"),
         }
     }
@@ -77,10 +91,23 @@ impl Identity {
     }
 }
 
-/// Latest telemetry, local NED (x north, y east, metres; ψ from north, rad).
+/// Which message a position came from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub enum PositionSource {
+    /// No position yet.
+    #[default]
+    None,
+    /// GLOBAL_POSITION_INT, converted about the datum.
+    Global,
+    /// LOCAL_POSITION_NED about GPS_GLOBAL_ORIGIN, converted about the datum.
+    LocalAboutOrigin,
+}
+
+/// Latest telemetry in the bridge's frame: local NED about the datum (x north, y east, metres;
+/// ψ from north, rad).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Telemetry {
-    /// Position north, m (LOCAL_POSITION_NED.x).
+    /// Position north of the datum, m.
     pub x: f64,
     /// Position east, m.
     pub y: f64,
@@ -92,14 +119,20 @@ pub struct Telemetry {
     pub psi: f64,
     /// Yaw rate r, rad/s.
     pub r: f64,
-    /// Vehicle clock of the last LOCAL_POSITION_NED, s.
+    /// Vehicle clock of the last position, s.
     pub time_s: f64,
-    /// Whether a LOCAL_POSITION_NED has arrived.
+    /// Whether a position (in the bridge's frame) has arrived.
     pub has_position: bool,
     /// Whether an ATTITUDE has arrived.
     pub has_attitude: bool,
-    /// Number of LOCAL_POSITION_NED received.
+    /// Positions received (in the bridge's frame).
     pub position_count: u64,
+    /// Where the last position came from.
+    pub source: PositionSource,
+    /// Bridge clock of the last position.
+    pub position_at: Option<Duration>,
+    /// Bridge clock of the last ATTITUDE.
+    pub attitude_at: Option<Duration>,
 }
 
 impl Telemetry {
@@ -135,11 +168,46 @@ pub struct VehicleView {
     pub statustexts: Vec<(u8, String)>,
     /// The vehicle reported a collision in a STATUSTEXT.
     pub collision_reported: bool,
-    /// Home from HOME_POSITION.
+    /// Home from HOME_POSITION (the latest; the vehicle may move it, e.g. when arming).
     pub home: Option<Geodetic>,
+    /// HEARTBEAT.system_status of the last heartbeat.
+    pub system_status: Option<MavState>,
+    /// GPS_RAW_INT.fix_type of the last GPS_RAW_INT.
+    pub gps_fix: Option<GpsFixType>,
+    /// EKF_STATUS_REPORT.flags of the last report (ArduPilot).
+    pub ekf_flags: Option<EkfStatusFlags>,
+    /// The EKF origin from GPS_GLOBAL_ORIGIN: what LOCAL_POSITION_NED is about.
+    pub origin: Option<Geodetic>,
+    /// The bridge's datum (see the module doc).
+    pub datum: Option<Geodetic>,
+    /// Positions dropped: LOCAL_POSITION_NED without an origin, GLOBAL_POSITION_INT at 0, 0,
+    /// either before a datum.
+    pub positions_dropped: u64,
 }
 
 impl VehicleView {
+    /// Sets the bridge's datum: every position from now on is about it.
+    pub fn set_datum(&mut self, datum: Geodetic) {
+        self.datum = Some(datum);
+    }
+
+    /// The latest STATUSTEXT, if any.
+    pub fn last_text(&self) -> Option<&str> {
+        self.statustexts.last().map(|(_, t)| t.as_str())
+    }
+
+    fn set_position(&mut self, now: Duration, ne: [f64; 2], vel: [f64; 2], time_boot_ms: u32) {
+        let src = &mut self.telemetry;
+        src.x = ne[0];
+        src.y = ne[1];
+        src.vx = vel[0];
+        src.vy = vel[1];
+        src.time_s = f64::from(time_boot_ms) / 1000.0;
+        src.has_position = true;
+        src.position_count += 1;
+        src.position_at = Some(now);
+    }
+
     /// Link state at `now`.
     pub fn link(&self, now: Duration) -> LinkState {
         match self.last_heartbeat {
@@ -179,23 +247,39 @@ impl VehicleView {
                 self.armed = hb
                     .base_mode
                     .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                self.system_status = Some(hb.system_status);
                 return true;
             }
             _ if self.identity.is_none() => {}
-            MavMessage::LOCAL_POSITION_NED(p) => {
-                let t = &mut self.telemetry;
-                t.x = p.x.into();
-                t.y = p.y.into();
-                t.vx = p.vx.into();
-                t.vy = p.vy.into();
-                t.time_s = f64::from(p.time_boot_ms) / 1000.0;
-                t.has_position = true;
-                t.position_count += 1;
-            }
+            MavMessage::LOCAL_POSITION_NED(p) => match (self.datum, self.origin) {
+                (Some(datum), Some(origin)) => {
+                    let g = LocalFrame::new(origin).to_geodetic([p.x.into(), p.y.into(), 0.0]);
+                    let ne = LocalFrame::new(datum).to_ned(&g);
+                    let vel = [p.vx.into(), p.vy.into()];
+                    self.set_position(now, [ne[0], ne[1]], vel, p.time_boot_ms);
+                    self.telemetry.source = PositionSource::LocalAboutOrigin;
+                }
+                _ => self.positions_dropped += 1,
+            },
+            MavMessage::GLOBAL_POSITION_INT(p) => match self.datum {
+                Some(datum) if p.lat != 0 || p.lon != 0 => {
+                    let ne = LocalFrame::new(datum).to_ned_surface_e7(p.lat, p.lon);
+                    let vel = [f64::from(p.vx) / 100.0, f64::from(p.vy) / 100.0];
+                    self.set_position(now, ne, vel, p.time_boot_ms);
+                    self.telemetry.source = PositionSource::Global;
+                }
+                _ => self.positions_dropped += 1,
+            },
             MavMessage::ATTITUDE(a) => {
                 self.telemetry.psi = a.yaw.into();
                 self.telemetry.r = a.yawspeed.into();
                 self.telemetry.has_attitude = true;
+                self.telemetry.attitude_at = Some(now);
+            }
+            MavMessage::GPS_RAW_INT(g) => self.gps_fix = Some(g.fix_type),
+            MavMessage::EKF_STATUS_REPORT(e) => self.ekf_flags = Some(e.flags),
+            MavMessage::GPS_GLOBAL_ORIGIN(o) => {
+                self.origin = Some(Geodetic::from_e7(o.latitude, o.longitude, o.altitude));
             }
             MavMessage::MISSION_CURRENT(c) => {
                 self.mission_current = Some(c.seq);
@@ -226,6 +310,8 @@ impl VehicleView {
         self.mission_current = None;
         self.mission_total = None;
         self.reached = None;
+        // a restarted vehicle sets a new EKF origin
+        self.origin = None;
     }
 }
 
@@ -301,8 +387,36 @@ mod tests {
         });
         v.on_message(s(2), &hdr(7), &pos);
         assert!(!v.telemetry.has_position);
+        // a local position means nothing without the origin it is about
         v.on_message(s(2), &hdr(1), &pos);
-        assert_eq!((v.telemetry.x, v.telemetry.y), (3.0, 4.0));
+        assert!(!v.telemetry.has_position);
+        let home = Geodetic::new(47.0, 8.0, 400.0).unwrap();
+        v.set_datum(home);
+        v.on_message(s(2), &hdr(1), &pos);
+        assert!(!v.telemetry.has_position);
+        assert_eq!(v.positions_dropped, 2);
+        // an origin 10 m north of the datum: (3, 4) about it is (13, 4) about the datum
+        let origin = LocalFrame::new(home).to_geodetic([10.0, 0.0, 0.0]);
+        let o = MavMessage::GPS_GLOBAL_ORIGIN(
+            mavlink::dialects::ardupilotmega::GPS_GLOBAL_ORIGIN_DATA {
+                latitude: origin.lat_e7(),
+                longitude: origin.lon_e7(),
+                altitude: origin.alt_mm(),
+                time_usec: 0,
+            },
+        );
+        v.on_message(s(2), &hdr(1), &o);
+        v.on_message(s(2), &hdr(1), &pos);
+        let t = v.telemetry;
+        assert!(
+            (t.x - 13.0).abs() < 0.02 && (t.y - 4.0).abs() < 0.02,
+            "{t:?}"
+        );
+        assert_eq!(t.source, PositionSource::LocalAboutOrigin);
+        // GLOBAL_POSITION_INT at 0, 0 is "no position yet"
+        let zero = MavMessage::GLOBAL_POSITION_INT(Default::default());
+        v.on_message(s(3), &hdr(1), &zero);
+        assert_eq!(v.telemetry.source, PositionSource::LocalAboutOrigin);
     }
 
     #[test]

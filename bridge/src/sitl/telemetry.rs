@@ -37,6 +37,10 @@ pub mod ids {
     pub const AUTOPILOT_VERSION: u32 = 148;
     /// HOME_POSITION
     pub const HOME_POSITION: u32 = 242;
+    /// GPS_GLOBAL_ORIGIN
+    pub const GPS_GLOBAL_ORIGIN: u32 = 49;
+    /// EKF_STATUS_REPORT
+    pub const EKF_STATUS_REPORT: u32 = 193;
 }
 
 /// The default streams and their rates (Hz of simulated time), close to ArduPilot's SR defaults.
@@ -51,12 +55,31 @@ pub const DEFAULT_STREAMS: &[(u32, f64)] = &[
     (ids::MISSION_CURRENT, 1.0),
     (ids::VFR_HUD, 4.0),
     (ids::HOME_POSITION, 0.5),
+    (ids::EKF_STATUS_REPORT, 1.0),
+];
+
+/// The streams of an ArduPilot Rover on its first link with its default SRn_ rates (every
+/// stream group at 1 Hz: `AP_MAV_DEFAULT_STREAM_RATE_*` for Rover), used by the strict boot.
+/// A rate of 0 is a message the boat sends on request (or once, when it changes) only.
+pub const ARDUPILOT_STREAMS: &[(u32, f64)] = &[
+    (ids::SYS_STATUS, 1.0),
+    (ids::SYSTEM_TIME, 1.0),
+    (ids::GPS_RAW_INT, 1.0),
+    (ids::ATTITUDE, 1.0),
+    (ids::LOCAL_POSITION_NED, 1.0),
+    (ids::GLOBAL_POSITION_INT, 1.0),
+    (ids::SERVO_OUTPUT_RAW, 1.0),
+    (ids::MISSION_CURRENT, 1.0),
+    (ids::VFR_HUD, 1.0),
+    (ids::HOME_POSITION, 0.0),
+    (ids::EKF_STATUS_REPORT, 1.0),
 ];
 
 /// Messages the boat can send at all (the streams, HEARTBEAT and AUTOPILOT_VERSION).
 pub fn can_send(id: u32) -> bool {
     id == ids::HEARTBEAT
         || id == ids::AUTOPILOT_VERSION
+        || id == ids::GPS_GLOBAL_ORIGIN
         || DEFAULT_STREAMS.iter().any(|(i, _)| *i == id)
 }
 
@@ -96,10 +119,15 @@ impl Default for Scheduler {
 impl Scheduler {
     /// The default streams, all due at once.
     pub fn new() -> Self {
-        let streams = DEFAULT_STREAMS
+        Self::with_streams(DEFAULT_STREAMS)
+    }
+
+    /// The streams of `table` (id, Hz; 0 Hz: off until asked for), all due at once.
+    pub fn with_streams(table: &[(u32, f64)]) -> Self {
+        let streams = table
             .iter()
             .map(|&(id, hz)| {
-                let iv = Some(Duration::from_secs_f64(1.0 / hz));
+                let iv = (hz > 0.0).then(|| Duration::from_secs_f64(1.0 / hz));
                 Stream {
                     id,
                     default_interval: iv,
@@ -139,6 +167,15 @@ impl Scheduler {
         };
         s.next_sim = now_sim;
         IntervalResult::Accepted
+    }
+
+    /// Every stream back to its default interval (what an ArduPilot does when its streams
+    /// start at the end of boot: intervals asked for before are forgotten).
+    pub fn reset_to_defaults(&mut self, now_sim: Duration) {
+        for s in &mut self.streams {
+            s.interval = s.default_interval;
+            s.next_sim = now_sim;
+        }
     }
 
     /// The interval of a stream, if it is on.

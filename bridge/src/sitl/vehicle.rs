@@ -18,9 +18,10 @@
 
 use std::time::Duration;
 
+use super::boot::{ekf_status_flags, BootConfig, BootPhase};
 use super::mission::{self, MissionConfig, MissionEvent, MissionServer, Partner};
 use super::plant::{self, VesselParams, VesselState};
-use super::telemetry::{ids, IntervalResult, Scheduler};
+use super::telemetry::{can_send, ids, IntervalResult, Scheduler, ARDUPILOT_STREAMS};
 use crate::geo::{Geodetic, LocalFrame};
 use crate::link::dialect::*;
 use crate::link::Message;
@@ -137,6 +138,10 @@ pub struct VehicleConfig {
     /// reports no fix and arming, AUTO, GUIDED and RTL are refused with
     /// TEMPORARILY_REJECTED, as an ArduPilot SITL refuses AUTO for its first ~40 s.
     pub ekf_delay: f64,
+    /// The boot phase ([`super::boot`]): [`BootConfig::quick`] here (a pure state machine ready
+    /// at once); `rescue sitl` and the in-process harness use the strict
+    /// [`BootConfig::ardupilot`] unless told `--quick-boot`.
+    pub boot: BootConfig,
 }
 
 impl VehicleConfig {
@@ -156,9 +161,13 @@ impl VehicleConfig {
             dt: 0.01,
             mission: MissionConfig::default(),
             ekf_delay: 0.0,
+            boot: BootConfig::quick(),
         }
     }
 }
+
+/// HEARTBEAT.custom_mode while an ArduPilot Rover initialises.
+pub const INITIALISING: u32 = 16;
 
 /// The most thrusters a boat may have (SET_ACTUATOR_CONTROL_TARGET carries 8 controls).
 pub const MAX_THRUSTERS: usize = 8;
@@ -211,6 +220,20 @@ pub struct Vehicle {
     outbox: Vec<Message>,
     log: Vec<String>,
     distance_travelled: f64,
+    boot: BootState,
+}
+
+/// What the boot phase has set so far (see [`super::boot`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BootState {
+    /// Home (HOME_POSITION, the mission's seq 0, RTL's target): local NED about the `--home`
+    /// point, and geodetic. Set where the boat is at [`BootConfig::home_s`].
+    home: Option<([f64; 2], Geodetic)>,
+    /// EKF origin (GPS_GLOBAL_ORIGIN; LOCAL_POSITION_NED is about it), likewise, set where the
+    /// boat is at [`BootConfig::origin_s`].
+    origin: Option<([f64; 2], Geodetic)>,
+    /// The last phase seen by [`Vehicle::step`] (transitions send their messages once).
+    phase: BootPhase,
 }
 
 fn statustext(severity: MavSeverity, text: &str) -> Message {
@@ -246,7 +269,29 @@ impl Vehicle {
             &cfg.params.thrusters,
             rescue_core::allocation::DEFAULT_EPSILON,
         )?;
+        cfg.boot
+            .validate()
+            .map_err(|message| rescue_core::Error::Invalid {
+                what: "boot phase".into(),
+                message,
+            })?;
         let frame = LocalFrame::new(cfg.home);
+        let quick = cfg.boot.is_quick();
+        let at_home = ([0.0, 0.0], cfg.home);
+        let boot = BootState {
+            home: quick.then_some(at_home),
+            origin: quick.then_some(at_home),
+            phase: if quick {
+                BootPhase::Ready
+            } else {
+                BootPhase::Calibrating
+            },
+        };
+        let telemetry = if cfg.boot.ardupilot_rates {
+            Scheduler::with_streams(ARDUPILOT_STREAMS)
+        } else {
+            Scheduler::new()
+        };
         let mission = MissionServer::new(
             MissionConfig {
                 system_id: cfg.system_id,
@@ -274,7 +319,7 @@ impl Vehicle {
                 complete: false,
                 started: false,
             },
-            telemetry: Scheduler::new(),
+            telemetry,
             rc: None,
             actuators: None,
             guided_target: None,
@@ -283,6 +328,7 @@ impl Vehicle {
             outbox: Vec::new(),
             log: Vec::new(),
             distance_travelled: 0.0,
+            boot,
             cfg,
         })
     }
@@ -369,6 +415,9 @@ impl Vehicle {
 
     /// Handles one incoming message from `from` at wall time `now_wall`; returns what to send.
     pub fn handle(&mut self, now_wall: Duration, from: Partner, msg: &Message) -> Vec<Message> {
+        if let Some(out) = self.refuse_while_booting(from, msg) {
+            return out;
+        }
         let reply = self.mission.handle(now_wall, from, msg);
         let mut out = reply.messages;
         if let Some(ev) = reply.event {
@@ -576,6 +625,12 @@ impl Vehicle {
         let Some(mode) = Mode::from_number(n) else {
             return MavResult::MAV_RESULT_UNSUPPORTED;
         };
+        let phase = self.boot_phase();
+        if phase == BootPhase::Calibrating
+            || (matches!(mode, Mode::Auto | Mode::Guided | Mode::Rtl) && phase < BootPhase::Ready)
+        {
+            return self.boot_refusal("Flight mode change failed");
+        }
         if matches!(mode, Mode::Auto | Mode::Guided | Mode::Rtl) && !self.position_ready() {
             return self.not_ready(mode.name());
         }
@@ -657,7 +712,9 @@ impl Vehicle {
         use MavResult::*;
         match command {
             MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
-                if p[0] == 1.0 && !self.position_ready() {
+                if p[0] == 1.0 && self.sim_time < self.cfg.boot.arm_s {
+                    self.boot_refusal("PreArm: Accels/Gyros inconsistent")
+                } else if p[0] == 1.0 && !self.position_ready() {
                     self.not_ready("PreArm")
                 } else if p[0] == 1.0 {
                     if !self.armed {
@@ -682,6 +739,9 @@ impl Vehicle {
                 self.set_mode_number(p[1] as u32)
             }
             MavCmd::MAV_CMD_MISSION_START => {
+                if self.boot_phase() < BootPhase::Ready {
+                    return self.boot_refusal("Flight mode change failed");
+                }
                 if !self.position_ready() {
                     return self.not_ready("Mission start");
                 }
@@ -735,6 +795,9 @@ impl Vehicle {
                 MAV_RESULT_ACCEPTED
             }
             MavCmd::MAV_CMD_DO_REPOSITION => {
+                if self.boot_phase() < BootPhase::Ready {
+                    return self.boot_refusal("Flight mode change failed");
+                }
                 if !self.position_ready() {
                     return self.not_ready("GUIDED");
                 }
@@ -772,6 +835,8 @@ impl Vehicle {
                     out.push(m);
                     MAV_RESULT_ACCEPTED
                 }
+                // a message the boat has, but not yet (home, origin before they are set)
+                None if can_send(p[0] as u32) => MAV_RESULT_FAILED,
                 None => MAV_RESULT_UNSUPPORTED,
             },
             MavCmd::MAV_CMD_GET_HOME_POSITION => {
@@ -783,6 +848,112 @@ impl Vehicle {
                 MAV_RESULT_ACCEPTED
             }
             _ => MAV_RESULT_UNSUPPORTED,
+        }
+    }
+
+    // ---------------------------------------------------------------- boot
+
+    /// The boot phase now.
+    pub fn boot_phase(&self) -> BootPhase {
+        self.cfg.boot.phase(self.sim_time)
+    }
+
+    /// Home in local NED about the `--home` point (that point until home is set).
+    pub fn home_ned(&self) -> [f64; 2] {
+        self.boot.home.map_or([0.0, 0.0], |h| h.0)
+    }
+
+    /// The EKF origin (local NED about the `--home` point, geodetic), once set.
+    pub fn ekf_origin(&self) -> Option<([f64; 2], Geodetic)> {
+        self.boot.origin
+    }
+
+    fn boot_refusal(&mut self, text: &str) -> MavResult {
+        self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text.to_string());
+        MavResult::MAV_RESULT_FAILED
+    }
+
+    /// While the mission store is not up (calibrating), an upload is refused as ArduPilot
+    /// refuses it: MISSION_ACK NO_SPACE and "Only 0 items are supported".
+    fn refuse_while_booting(&mut self, from: Partner, msg: &Message) -> Option<Vec<Message>> {
+        let Message::MISSION_COUNT(c) = msg else {
+            return None;
+        };
+        if self.boot_phase() != BootPhase::Calibrating
+            || c.count == 0
+            || !self.targets_us(c.target_system, c.target_component)
+        {
+            return None;
+        }
+        self.say(
+            MavSeverity::MAV_SEVERITY_WARNING,
+            "Only 0 items are supported".into(),
+        );
+        let mut out = vec![Message::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: from.0,
+            target_component: from.1,
+            mavtype: MavMissionResult::MAV_MISSION_NO_SPACE,
+            mission_type: c.mission_type,
+            opaque_id: 0,
+        })];
+        out.append(&mut self.outbox);
+        Some(out)
+    }
+
+    fn here(&self) -> ([f64; 2], Geodetic) {
+        ([self.state.eta[0], self.state.eta[1]], self.position())
+    }
+
+    /// The boot's transitions, once each: home, origin, the EKF using GPS (streams reset).
+    fn boot_step(&mut self) {
+        let phase = self.boot_phase();
+        if phase <= self.boot.phase {
+            return;
+        }
+        self.boot.phase = phase;
+        if phase >= BootPhase::Fix && self.boot.home.is_none() {
+            let here = self.here();
+            self.boot.home = Some(here);
+            self.mission
+                .set_home(here.1.lat_e7(), here.1.lon_e7(), here.1.alt_m as f32);
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                "GPS 1: detected u-blox".into(),
+            );
+            self.outbox.extend(self.build(ids::HOME_POSITION));
+        }
+        if phase >= BootPhase::Origin && self.boot.origin.is_none() {
+            self.boot.origin = Some(self.here());
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                "EKF3 IMU0 origin set".into(),
+            );
+            self.outbox.extend(self.build(ids::GPS_GLOBAL_ORIGIN));
+        }
+        if phase == BootPhase::Ready {
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                "EKF3 IMU0 is using GPS".into(),
+            );
+            // the vehicle's streams start: intervals asked for while booting are forgotten
+            self.telemetry.reset_to_defaults(self.sim_duration());
+        }
+    }
+
+    /// The drift while booting (until the EKF origin is set), stopped short of an obstacle.
+    fn boot_drift(&mut self, h: f64) {
+        let d = self.cfg.boot.drift_ned;
+        if self.armed || self.boot.origin.is_some() || (d[0] == 0.0 && d[1] == 0.0) {
+            return;
+        }
+        let next = [self.state.eta[0] + d[0] * h, self.state.eta[1] + d[1] * h];
+        let blocked = self
+            .obstacles
+            .as_ref()
+            .is_some_and(|o| o.hit([next[0], next[1], 0.0]).is_some());
+        if !blocked {
+            self.state.eta[0] = next[0];
+            self.state.eta[1] = next[1];
         }
     }
 
@@ -845,6 +1016,7 @@ impl Vehicle {
         while remaining > 1e-12 {
             let h = remaining.min(self.cfg.dt);
             self.physics_step(now_wall, h);
+            self.boot_step();
             remaining -= h;
         }
         out.append(&mut self.outbox);
@@ -929,8 +1101,9 @@ impl Vehicle {
                 None => self.direct_levels(now_wall).unwrap_or(ZERO),
             },
             Mode::Rtl => {
-                if pos[0].hypot(pos[1]) > self.cfg.wp_radius {
-                    self.go_to(self.auto.leg_start, [0.0, 0.0])
+                let home = self.home_ned();
+                if (pos[0] - home[0]).hypot(pos[1] - home[1]) > self.cfg.wp_radius {
+                    self.go_to(self.auto.leg_start, home)
                 } else {
                     self.set_mode(Mode::Hold);
                     self.say(MavSeverity::MAV_SEVERITY_INFO, "Reached home".into());
@@ -978,7 +1151,7 @@ impl Vehicle {
             return ZERO;
         };
         let target = match item.command {
-            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => [0.0, 0.0],
+            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => self.home_ned(),
             _ if mission::is_global_frame(item.frame) => {
                 self.frame.to_ned_surface_e7(item.x, item.y)
             }
@@ -1054,6 +1227,7 @@ impl Vehicle {
             return;
         }
         self.state = after;
+        self.boot_drift(h);
         self.distance_travelled +=
             (after.eta[0] - before.eta[0]).hypot(after.eta[1] - before.eta[1]);
         self.sim_time += h;
@@ -1158,12 +1332,19 @@ impl Vehicle {
                 if self.mode == Mode::Auto {
                     base |= MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED;
                 }
+                let calibrating = self.boot_phase() == BootPhase::Calibrating;
                 Message::HEARTBEAT(HEARTBEAT_DATA {
-                    custom_mode: self.mode.number(),
+                    custom_mode: if calibrating {
+                        INITIALISING
+                    } else {
+                        self.mode.number()
+                    },
                     mavtype: MavType::MAV_TYPE_SURFACE_BOAT,
                     autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
                     base_mode: base,
-                    system_status: if self.collided.is_some() {
+                    system_status: if calibrating {
+                        MavState::MAV_STATE_CALIBRATING
+                    } else if self.collided.is_some() {
                         MavState::MAV_STATE_CRITICAL
                     } else if self.armed {
                         MavState::MAV_STATE_ACTIVE
@@ -1210,7 +1391,7 @@ impl Vehicle {
                 epv: 120,
                 vel: (speed * 100.0).round() as u16,
                 cog: ((vel[1].atan2(vel[0]).to_degrees().rem_euclid(360.0)) * 100.0) as u16,
-                fix_type: if self.position_ready() {
+                fix_type: if self.position_ready() && self.boot_phase() >= BootPhase::Fix {
                     GpsFixType::GPS_FIX_TYPE_3D_FIX
                 } else {
                     GpsFixType::GPS_FIX_TYPE_NO_FIX
@@ -1229,13 +1410,22 @@ impl Vehicle {
             }),
             ids::LOCAL_POSITION_NED => Message::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
                 time_boot_ms: t_ms,
-                x: self.state.eta[0] as f32,
-                y: self.state.eta[1] as f32,
+                // about the EKF origin, which is not home (and none is sent before it is set)
+                x: (self.state.eta[0] - self.boot.origin?.0[0]) as f32,
+                y: (self.state.eta[1] - self.boot.origin?.0[1]) as f32,
                 z: 0.0,
                 vx: vel[0] as f32,
                 vy: vel[1] as f32,
                 vz: 0.0,
             }),
+            // before the EKF has a position, ArduPilot sends latitude and longitude 0
+            ids::GLOBAL_POSITION_INT if self.boot.origin.is_none() => {
+                Message::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+                    time_boot_ms: t_ms,
+                    hdg: ((self.heading_deg() * 100.0).round() as u16) % 36_000,
+                    ..GLOBAL_POSITION_INT_DATA::DEFAULT
+                })
+            }
             ids::GLOBAL_POSITION_INT => Message::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
                 time_boot_ms: t_ms,
                 lat: pos.lat_e7(),
@@ -1279,14 +1469,47 @@ impl Vehicle {
                     * 100.0)
                     .round() as u16,
             }),
-            ids::HOME_POSITION => Message::HOME_POSITION(HOME_POSITION_DATA {
-                latitude: self.cfg.home.lat_e7(),
-                longitude: self.cfg.home.lon_e7(),
-                altitude: self.cfg.home.alt_mm(),
-                q: [1.0, 0.0, 0.0, 0.0],
-                time_usec: (self.sim_time * 1e6) as u64,
-                ..HOME_POSITION_DATA::DEFAULT
-            }),
+            ids::HOME_POSITION => {
+                let (ned, home) = self.boot.home?;
+                // the home point's offset from the EKF origin, as ArduPilot fills x, y
+                let origin = self.boot.origin.map_or(ned, |o| o.0);
+                Message::HOME_POSITION(HOME_POSITION_DATA {
+                    latitude: home.lat_e7(),
+                    longitude: home.lon_e7(),
+                    altitude: home.alt_mm(),
+                    x: (ned[0] - origin[0]) as f32,
+                    y: (ned[1] - origin[1]) as f32,
+                    q: [1.0, 0.0, 0.0, 0.0],
+                    time_usec: (self.sim_time * 1e6) as u64,
+                    ..HOME_POSITION_DATA::DEFAULT
+                })
+            }
+            ids::GPS_GLOBAL_ORIGIN => {
+                let (_, o) = self.boot.origin?;
+                Message::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
+                    latitude: o.lat_e7(),
+                    longitude: o.lon_e7(),
+                    altitude: o.alt_mm(),
+                    time_usec: (self.sim_time * 1e6) as u64,
+                })
+            }
+            ids::EKF_STATUS_REPORT => {
+                let phase = if self.position_ready() {
+                    self.boot_phase()
+                } else {
+                    self.boot_phase().min(BootPhase::Fix)
+                };
+                let ready = phase == BootPhase::Ready;
+                Message::EKF_STATUS_REPORT(EKF_STATUS_REPORT_DATA {
+                    flags: ekf_status_flags(phase),
+                    velocity_variance: if ready { 0.05 } else { 1.0 },
+                    pos_horiz_variance: if ready { 0.03 } else { 1.0 },
+                    pos_vert_variance: 0.05,
+                    compass_variance: 0.02,
+                    terrain_alt_variance: 0.0,
+                    airspeed_variance: 0.0,
+                })
+            }
             ids::AUTOPILOT_VERSION => Message::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
                 capabilities: MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
                     | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
