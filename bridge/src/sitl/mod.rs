@@ -7,6 +7,7 @@
 //!   mission following, collisions, telemetry messages.
 //! - [`boot`]: the boot phase, as strict as an ArduPilot Rover's (CALIBRATING, NO_SPACE, PreArm
 //!   refusals, an EKF origin that is not home, stream rates reset at the end of boot).
+//! - [`params`]: the parameter table, with ArduPilot Rover's names and types.
 //! - [`telemetry`]: which stream is due when (MAV_CMD_SET_MESSAGE_INTERVAL).
 //! - [`plant`]: the autopilot's law on the core's vessel model, guidance and allocation.
 //! - [`json_physics`]: the vessel model as the physics of an ArduPilot SITL (`--model JSON`).
@@ -15,6 +16,7 @@
 pub mod boot;
 pub mod json_physics;
 pub mod mission;
+pub mod params;
 pub mod plant;
 pub mod server;
 pub mod telemetry;
