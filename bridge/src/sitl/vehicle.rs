@@ -1275,12 +1275,19 @@ impl Vehicle {
                     | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS
                     | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
                     | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY
-                    | MavSysStatusSensor::MAV_SYS_STATUS_AHRS;
+                    | MavSysStatusSensor::MAV_SYS_STATUS_AHRS
+                    // ArduPilot reports its pre-arm checks here (healthy: armable), and
+                    // MAVSDK's health.is_armable reads it
+                    | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
+                let mut health = sensors;
+                if !(self.position_ready() && self.collided.is_none()) {
+                    health.remove(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK);
+                }
                 Message::SYS_STATUS(SYS_STATUS_DATA {
                     onboard_control_sensors_present: sensors,
                     onboard_control_sensors_enabled: sensors,
                     // no fence is present, and none is breached (MAVProxy reads this bit)
-                    onboard_control_sensors_health: sensors
+                    onboard_control_sensors_health: health
                         | MavSysStatusSensor::MAV_SYS_STATUS_GEOFENCE,
                     load: 100,
                     voltage_battery: 12_600,
