@@ -48,12 +48,14 @@ pub struct FieldOptions {
     pub fixed_lambda: Option<f64>,
     /// Inspiration factors `(λ1, λ2)` of eq 53 (default (1, 1)).
     pub tangent_weights: (f64, f64),
-    /// Obstacles whose bounding sphere is farther than this (m) are left out of the sum.
+    /// Obstacles whose bounding sphere is farther than this (m) are left out of the sum: only
+    /// the obstacles that can act are evaluated (through a grid index on scenes of more than 32).
     ///
-    /// `None` (the default) is exact. With culling, a left-out obstacle `j` had `h_j ≥ H` for the
-    /// `H` its distance implies; it would have changed each near weight by a factor in
-    /// `[1 - (h_k - 1)/(H - 1), 1]` and added `P_j = I - O(H^-ρ)`: the planner trades that for
-    /// speed on scenes of hundreds of obstacles.
+    /// Default [`DEFAULT_CULL_RADIUS`]; `None` is exact. A left-out obstacle `j` had `h_j ≥ H`
+    /// for the `H` its distance implies; it would have changed each near weight by a factor in
+    /// `[1 - (h_k - 1)/(H - 1), 1]` and added `P_j = I - O(H^-ρ)`: at 8 m and `D0 = 0.5 m`
+    /// (`H = 17`, `H^-ρ ≈ 0.07`) a change of the velocity's direction under 1 % where a near
+    /// obstacle acts, and none where nothing does (`v_T` either way).
     pub cull_radius: Option<f64>,
 }
 
@@ -63,10 +65,13 @@ impl Default for FieldOptions {
             tangent: TangentRule::Improved,
             fixed_lambda: None,
             tangent_weights: (1.0, 1.0),
-            cull_radius: None,
+            cull_radius: Some(DEFAULT_CULL_RADIUS),
         }
     }
 }
+
+/// The default culling radius of [`FieldOptions::cull_radius`], m.
+pub const DEFAULT_CULL_RADIUS: f64 = 8.0;
 
 /// Per-obstacle memory between queries: the foot point's parameters (warm start) and the side
 /// the tangent went round last.
@@ -96,6 +101,10 @@ pub struct Contribution {
     pub distance: Option<f64>,
     /// Outward unit normal `n̂`.
     pub normal: Vec3,
+    /// Unit vector from the nearest surface point to the point: the distance's gradient, the
+    /// direction the step certificate needs. The paper field's `n̂`; in the IFDS field `n̂` is
+    /// `∇F/‖∇F‖`, which differs off a circle.
+    pub away: Vec3,
     /// Unit tangent `T̂`.
     pub tangent: Vec3,
     /// Saturation `λ` (eq 42).
@@ -283,7 +292,7 @@ impl FlowField {
             grid: ObstacleGrid::default(),
         };
         field.set_goal(goal)?;
-        Ok(field)
+        Ok(field.with_options(FieldOptions::default()))
     }
 
     /// The field of a scenario.
@@ -390,22 +399,63 @@ impl FlowField {
 
     /// [`FlowField::sample`] into a reused value (no allocation once its buffer has grown).
     pub fn sample_into(&self, p: &Vec3, memo: &mut FlowMemo, out: &mut FlowSample) {
+        self.sample_towards(p, &self.goal, memo, out);
+    }
+
+    /// [`FlowField::sample_into`] with the flow heading for `target` instead of the goal (a
+    /// sub-goal of the planner's guide): `v_T` and the IFDS `d_g` are taken towards `target`.
+    pub fn sample_towards(
+        &self,
+        p: &Vec3,
+        target: &Vec3,
+        memo: &mut FlowMemo,
+        out: &mut FlowSample,
+    ) {
         let p = self.project(*p);
         let n_obs = self.obstacles.len();
         if memo.obstacles.len() != n_obs {
             memo.obstacles = vec![ObstacleMemo::default(); n_obs];
         }
-        let vt = self.target_velocity(&p);
-        let dg = self.project(self.goal - p).norm();
+        let to_target = self.project(target - p);
+        let dg = to_target.norm();
+        let vt = if dg == 0.0 {
+            Vec3::zeros()
+        } else {
+            to_target * (self.cfg.speed / dg)
+        };
         let mut contributions = std::mem::take(&mut out.contributions);
+        let mut near = std::mem::take(&mut out.near);
+        let (clearance_bound, far_bound) =
+            self.contributions_at(&p, &vt, dg, memo, &mut near, &mut contributions);
+        normalised_weights(&mut contributions);
+        *out = FlowSample {
+            target: vt,
+            velocity: self.project(disturbed_velocity(&vt, &contributions)),
+            contributions,
+            clearance_bound,
+            far_bound,
+            near,
+        };
+    }
+
+    /// Every obstacle's contribution at `p` (those the culling radius leaves out only bound the
+    /// clearance), and the two clearance bounds of [`FlowSample`].
+    fn contributions_at(
+        &self,
+        p: &Vec3,
+        vt: &Vec3,
+        dg: f64,
+        memo: &mut FlowMemo,
+        near: &mut Vec<usize>,
+        contributions: &mut Vec<Contribution>,
+    ) -> (f64, f64) {
         contributions.clear();
         let mut clearance_bound = f64::INFINITY;
         let mut far_bound = f64::INFINITY;
-        let mut near = std::mem::take(&mut out.near);
         let indexed = match self.options.cull_radius {
             Some(r) if !self.grid.is_empty() => {
                 // Obstacles not returned are farther than r: r bounds their clearance.
-                self.grid.query(&p, r, &mut near);
+                self.grid.query(p, r, near);
                 clearance_bound = r;
                 far_bound = r;
                 true
@@ -422,7 +472,7 @@ impl FlowField {
                     return;
                 }
             }
-            if let Some(c) = self.contribution(k, &p, &vt, dg, centre_gap, &mut memo.obstacles[k]) {
+            if let Some(c) = self.contribution(k, p, vt, dg, centre_gap, &mut memo.obstacles[k]) {
                 clearance_bound = clearance_bound.min(c.distance.unwrap_or(centre_gap));
                 if c.distance.is_none() {
                     far_bound = far_bound.min(centre_gap);
@@ -436,53 +486,14 @@ impl FlowField {
         if indexed {
             near.iter().for_each(|&k| visit(k));
         } else {
-            (0..n_obs).for_each(visit);
+            (0..self.obstacles.len()).for_each(visit);
         }
-        // IFDS weights with h clamped to ≥ 1 (negative weights otherwise).
-        let eps = 1e-12;
-        for c in contributions.iter_mut() {
-            // Stored inverted: (h_i - 1)/((h_k - 1) + (h_i - 1)) = 1/(1 + (h_k - 1)/(h_i - 1)).
-            c.excess = 1.0 / (c.h.max(1.0) - 1.0 + eps);
-        }
-        let n_c = contributions.len();
-        for k in 0..n_c {
-            let hk = 1.0 / contributions[k].excess;
-            // Π over all i, the i = k factor (1 + 1) divided out: one division per obstacle.
-            let prod: f64 = contributions
-                .iter()
-                .map(|ci| 1.0 + hk * ci.excess)
-                .product();
-            contributions[k].weight = 2.0 / prod;
-        }
-        let sum: f64 = contributions.iter().map(|c| c.weight).sum();
-        if sum > 0.0 {
-            contributions.iter_mut().for_each(|c| c.weight /= sum);
-        }
-        let mut velocity = Vec3::zeros();
-        let mut total_w = 0.0;
-        for c in contributions.iter() {
-            let wk = &c.weight;
-            total_w += wk;
-            let vk = if c.active {
-                // P_k v_T = v_T - n̂ (n̂ᵀv_T)/h^ρ + λ T̂ (n̂ᵀv_T)/h^σ
-                let nv = c.normal.dot(&vt);
-                vt - c.normal * (nv * c.repulsion) + c.tangent * (c.lambda * nv * c.tangential)
-            } else {
-                vt
-            };
-            velocity += vk * *wk;
-        }
-        if contributions.is_empty() || total_w == 0.0 {
-            velocity = vt;
-        }
-        *out = FlowSample {
-            target: vt,
-            velocity: self.project(velocity),
-            contributions,
-            clearance_bound,
-            far_bound,
-            near,
-        };
+        (clearance_bound, far_bound)
+    }
+
+    /// Obstacle `k`'s waterline (its cross-section at `z = 0`), if it meets the water plane.
+    pub fn waterline(&self, k: usize) -> Option<&Superellipse> {
+        self.waterlines.get(k).and_then(Option::as_ref)
     }
 
     /// Whether obstacle `k` is convex in the planning space (every exponent `≥ 1/2`; in
@@ -497,7 +508,7 @@ impl FlowField {
 
     /// The longest step from the sample's point along the unit direction `dir` that provably
     /// never reaches a surface, m: it ends at least half as far from every surface as it
-    /// started, and (paper field) outside every safety boundary `D = D0` it started outside.
+    /// started, and outside every safety boundary `D = D0` it started outside.
     ///
     /// The distance to a convex obstacle is a convex function, so along `dir` it stays above
     /// its tangent `D + s n̂ᵀdir` (`n̂` the unit normal at the foot, the distance's gradient):
@@ -508,16 +519,14 @@ impl FlowField {
     /// leaving their nearest point not at all); those without an exact distance by half their
     /// distance bound, whatever the direction.
     pub fn safe_step(&self, sample: &FlowSample, dir: &Vec3) -> f64 {
-        // The paper field's streamlines keep h = D*/D0 ≥ 1: a step from outside a safety
-        // boundary also stops at it (D0 > 0 in that reading only).
-        let band = match self.cfg.field {
-            FieldKind::Paper => self.cfg.d0,
-            FieldKind::Ifds => 0.0,
-        };
+        // The planner keeps D0 in both readings (the paper field's streamlines keep
+        // h = D*/D0 ≥ 1; the IFDS field's h = F knows no D0, the planner's band guard slides it
+        // along the band): a step from outside a safety boundary also stops at it.
+        let band = self.cfg.d0;
         let mut len = 0.5 * sample.far_bound.max(0.0);
         for c in &sample.contributions {
             let Some(d) = c.distance else { continue };
-            let closing = -c.normal.dot(dir);
+            let closing = -c.away.dot(dir);
             if closing <= 0.0 {
                 // Along or away from the nearest point: no bound from a convex obstacle; from a
                 // non-convex one none either (the caller still checks the end point, F ≥ 1), so
@@ -554,20 +563,10 @@ impl FlowField {
         let surface = cfg.mode == Mode::Surface;
         // h, n̂, the gradient direction for the horizontal tangent, and the distance.
         // (h, n̂, distance, d_o: the IFDS centre distance)
-        let (h, normal, distance, d_o) = match cfg.field {
+        let (h, normal, distance, away, d_o) = match cfg.field {
             FieldKind::Paper => {
-                let (d, n) = if surface {
-                    let wl = self.waterlines[k].as_ref()?;
-                    let f = shortest_distance_2d(wl, [p.x, p.y], memo.warm.map(|w| w[0]));
-                    memo.warm = Some([f.param, 0.0]);
-                    (f.distance, f.normal)
-                } else {
-                    let f = shortest_distance(q, p, memo.warm);
-                    memo.warm = Some(f.param);
-                    (f.distance, f.normal)
-                };
-                let h = d / cfg.d0;
-                (h, n, Some(d), 0.0)
+                let (d, n) = self.exact_distance(k, p, memo)?;
+                (d / cfg.d0, n, Some(d), n, 0.0)
             }
             FieldKind::Ifds => {
                 if surface && self.waterlines[k].is_none() {
@@ -576,37 +575,30 @@ impl FlowField {
                 let (gamma, g) = q.value_and_gradient(p);
                 let g = self.project(g);
                 let gn = g.norm();
+                let radial = self
+                    .project(p - q.center)
+                    .try_normalize(0.0)
+                    .unwrap_or(Vec3::x());
                 let n = if gn > 0.0 && gn.is_finite() {
                     g / gn
                 } else {
-                    self.project(p - q.center)
-                        .try_normalize(0.0)
-                        .unwrap_or(Vec3::x())
+                    radial
                 };
                 let d_o = (p - q.center).norm();
                 let circle = surface
                     && self.waterlines[k]
                         .is_some_and(|w| w.exponents == [1.0, 1.0] && w.axes[0] == w.axes[1]);
-                let distance = if circle {
+                let (distance, away) = if circle {
                     // A circular waterline: the bounding-circle gap is the distance.
-                    Some(centre_gap)
+                    (Some(centre_gap), radial)
                 } else if centre_gap < (cfg.speed * cfg.step * 4.0).max(3.0 * cfg.d0) {
                     // Only near the obstacle is the exact distance needed (for the step bound).
-                    let d = if surface {
-                        let wl = self.waterlines[k].as_ref()?;
-                        let f = shortest_distance_2d(wl, [p.x, p.y], memo.warm.map(|w| w[0]));
-                        memo.warm = Some([f.param, 0.0]);
-                        f.distance
-                    } else {
-                        let f = shortest_distance(q, p, memo.warm);
-                        memo.warm = Some(f.param);
-                        f.distance
-                    };
-                    Some(d)
+                    let (d, a) = self.exact_distance(k, p, memo)?;
+                    (Some(d), a)
                 } else {
-                    None
+                    (None, n)
                 };
-                (gamma, n, distance, d_o)
+                (gamma, n, distance, away, d_o)
             }
         };
         let approach = normal.dot(vt);
@@ -618,6 +610,7 @@ impl FlowField {
                 h,
                 distance,
                 normal,
+                away,
                 tangent: Vec3::zeros(),
                 lambda: 0.0,
                 repulsion: 0.0,
@@ -654,6 +647,7 @@ impl FlowField {
             h,
             distance,
             normal,
+            away,
             tangent,
             lambda,
             repulsion,
@@ -662,6 +656,21 @@ impl FlowField {
             weight: 0.0,
             excess: 0.0,
         })
+    }
+
+    /// Obstacle `k`'s exact distance `D*` from `p` (its waterline's in surface mode) and the
+    /// unit normal at the foot, warm-started from and updating `memo`.
+    fn exact_distance(&self, k: usize, p: &Vec3, memo: &mut ObstacleMemo) -> Option<(f64, Vec3)> {
+        if self.cfg.mode == Mode::Surface {
+            let wl = self.waterlines[k].as_ref()?;
+            let f = shortest_distance_2d(wl, [p.x, p.y], memo.warm.map(|w| w[0]));
+            memo.warm = Some([f.param, 0.0]);
+            Some((f.distance, f.normal))
+        } else {
+            let f = shortest_distance(&self.obstacles[k], p, memo.warm);
+            memo.warm = Some(f.param);
+            Some((f.distance, f.normal))
+        }
     }
 
     /// The unit tangent `T̂` (eqs 49-53) and the saturation `λ` (eq 42).
@@ -741,6 +750,52 @@ impl FlowField {
 
 /// How far (as a fraction of D0) a step may reach into a safety band from outside it.
 const BAND_SLACK: f64 = 0.002;
+
+/// The IFDS weights `w̃_k` (normalised `w_k = Π_{i≠k} (h_i - 1)/((h_k - 1) + (h_i - 1))`), with h
+/// clamped to ≥ 1 first (negative weights otherwise).
+fn normalised_weights(contributions: &mut [Contribution]) {
+    let eps = 1e-12;
+    for c in contributions.iter_mut() {
+        // Stored inverted: (h_i - 1)/((h_k - 1) + (h_i - 1)) = 1/(1 + (h_k - 1)/(h_i - 1)).
+        c.excess = 1.0 / (c.h.max(1.0) - 1.0 + eps);
+    }
+    for k in 0..contributions.len() {
+        let hk = 1.0 / contributions[k].excess;
+        // Π over all i, the i = k factor (1 + 1) divided out: one division per obstacle.
+        let prod: f64 = contributions
+            .iter()
+            .map(|ci| 1.0 + hk * ci.excess)
+            .product();
+        contributions[k].weight = 2.0 / prod;
+    }
+    let sum: f64 = contributions.iter().map(|c| c.weight).sum();
+    if sum > 0.0 {
+        contributions.iter_mut().for_each(|c| c.weight /= sum);
+    }
+}
+
+/// Disturbed velocity `v̄ = Σ w̃_k P_k v_T` (eq 43 with the IFDS weights); `v_T` where nothing
+/// acts.
+fn disturbed_velocity(vt: &Vec3, contributions: &[Contribution]) -> Vec3 {
+    let mut velocity = Vec3::zeros();
+    let mut total_w = 0.0;
+    for c in contributions {
+        total_w += c.weight;
+        let vk = if c.active {
+            // P_k v_T = v_T - n̂ (n̂ᵀv_T)/h^ρ + λ T̂ (n̂ᵀv_T)/h^σ
+            let nv = c.normal.dot(vt);
+            vt - c.normal * (nv * c.repulsion) + c.tangent * (c.lambda * nv * c.tangential)
+        } else {
+            *vt
+        };
+        velocity += vk * c.weight;
+    }
+    if contributions.is_empty() || total_w == 0.0 {
+        *vt
+    } else {
+        velocity
+    }
+}
 
 /// The nearest vector to `v` with `v·n_k ≥ 0` for every unit normal `n_k`: the projection on a
 /// polyhedral cone, found among its candidates (`v` itself, its projections on each face and on

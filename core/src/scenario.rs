@@ -9,13 +9,14 @@
 //! mode = "surface"             # "surface" (z stays 0, the boat) | "3d" (the paper's figures)
 //! field = "paper"              # "paper" (h = D*/D0) | "ifds" (h = F, Wang et al. 2015)
 //! speed = 1.0                  # C, m/s
-//! step = 0.1                   # integration step, s
+//! step = 0.1                   # shortest integration step, s (steps grow with clearance)
 //! rho0 = 1.0                   # repulsive parameter ρ0
 //! sigma0 = 1.0                 # tangential parameter σ0
 //! d0 = 0.5                     # minimum permitted distance D0, m
 //! lambda0 = 0.1                # saturation threshold λ0 (eq 42)
 //! goal_tolerance = 0.5         # m
 //! max_steps = 100000
+//! spacing = 0.1                # output points at most this far apart, m (0: the raw steps)
 //! [[obstacles]]
 //! shape = "sphere"             # a label
 //! center = [20.0, 20.0, 0.0]   # m
@@ -97,7 +98,8 @@ pub struct PlannerConfig {
     pub field: FieldKind,
     /// Flow speed `C`, m/s (default 1).
     pub speed: f64,
-    /// Integration step `Δt`, s (default 0.1).
+    /// Shortest integration step `Δt`, s (default 0.1): the step where the streamline turns
+    /// fastest; elsewhere steps grow with the clearance (see [`crate::planner`]).
     pub step: f64,
     /// Repulsive parameter `ρ0` (default 1).
     pub rho0: f64,
@@ -112,6 +114,11 @@ pub struct PlannerConfig {
     pub goal_tolerance: f64,
     /// Integration step limit (default 100000).
     pub max_steps: usize,
+    /// Largest distance between consecutive output points, m (default 0.1, the path every host
+    /// has seen: one point per 0.1 m); each integration step is cut into equal pieces no longer
+    /// than this, so the output is the same polyline. `0` gives the integration steps as they
+    /// are.
+    pub spacing: f64,
 }
 
 impl Default for PlannerConfig {
@@ -127,6 +134,7 @@ impl Default for PlannerConfig {
             lambda0: 0.1,
             goal_tolerance: 0.5,
             max_steps: 100_000,
+            spacing: 0.1,
         }
     }
 }
@@ -141,6 +149,14 @@ impl PlannerConfig {
         check_positive(|| "planner.d0".into(), self.d0)?;
         check_positive(|| "planner.lambda0".into(), self.lambda0)?;
         check_positive(|| "planner.goal_tolerance".into(), self.goal_tolerance)?;
+        check_finite(|| "planner.spacing".into(), self.spacing)?;
+        if self.spacing < 0.0 {
+            return Err(Error::OutOfRange {
+                what: "planner.spacing".into(),
+                value: self.spacing,
+                expected: ">= 0 m (0: the integration steps as they are)".into(),
+            });
+        }
         if self.max_steps == 0 {
             return Err(Error::NotPositive {
                 what: "planner.max_steps".into(),

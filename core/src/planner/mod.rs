@@ -1,0 +1,756 @@
+//! Streamline integration of the flow field: the planned path (§4.2), made complete by a global
+//! guide.
+//!
+//! **The streamline.** `ξ_{k+1} = ξ_k + s_k v̄(ξ_k)/‖v̄‖` (the paper's "recursive integration"),
+//! one named step after another ([`Streamline::run`]): sample the field, guard the velocity
+//! inside overlapping safety bands, watch the progress, choose the step, certify it, advance.
+//! The step `s_k` adapts ([`StepControl`]): it grows with the clearance (far from every obstacle
+//! the flow is nearly straight) and by at most a factor of two a step, and shrinks with the
+//! curvature, so that the flow turns by at most [`TURN`] rad a step; it is never shorter than
+//! `C Δt` (the configured step) unless the certificate says so. The certificate is
+//! [`FlowField::safe_step`]: along or away from a convex obstacle freely, towards one no farther
+//! than its safety band `D0` (or half-way to its surface from inside the band), so no step can
+//! reach a surface: in discrete time, not only in the limit, every point and every segment stays
+//! outside (F ≥ 1), and outside the bands it started outside. Only the obstacles the field's
+//! grid index returns within the culling radius are evaluated, when culling is on
+//! ([`crate::flow::FieldOptions::cull_radius`]). The output is cut into pieces of at most
+//! `[planner] spacing` ([`resample`]): the same polyline, a point at least every 0.1 m by
+//! default, as every host has seen it.
+//!
+//! **Completeness.** When the streamline is caught — the speed vanishes, it creeps (many steps
+//! without getting closer), or it loops (many metres without getting closer) — a global guide
+//! takes over: a bidirectional A* on a 0.1 m grid of the D0-grown waterline
+//! ([`GUIDE_CELL`], module `guide`), whose path becomes the flow's sub-goals: at each step the
+//! flow heads for the farthest node of the guide's path it can see (every grid node on the
+//! straight line free), so the path stays a streamline, smooth, and goes where the search says
+//! there is water. A grid rather than a visibility graph because the grown waterlines of
+//! superquadrics are curves, not polygons, and because a lazily classified grid costs only what
+//! the search explores; rather than Bug2/TangentBug because boundary following is complete only
+//! with an exact boundary and the return-to-hit-point test, and a streamline that follows a
+//! band at finite steps cannot provide either (the earlier Bug-style escape failed exactly
+//! there: a pier followed the wrong way, a notch between two boxes). The grid is complete up to
+//! its cell: a gap it misses is narrower than `2 D0 + √2 · 0.1 m`.
+//!
+//! **Honest failure.** When the search runs out of water on one side, the start or the goal is
+//! enclosed: the plan stops there with `unreachable: the goal is enclosed by obstacles ...`,
+//! naming the obstacles that block the rim of the enclosed region ([`Stall::enclosing`]). One
+//! expansion from each end in turn makes that cost at most twice the enclosed region. In 3d mode
+//! the guide searches the water plane; when the plane has no path, the flow is sent over the
+//! obstacles (up to above the highest, across, down to the goal): every obstacle centred on the
+//! plane lies inside the vertical cylinder over its waterline, so that route keeps D0 from all.
+
+mod guide;
+
+use std::hash::Hasher;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::flow::{FlowField, FlowMemo, FlowSample};
+use crate::metrics::{path_metrics, PathMetrics};
+use crate::scenario::Mode;
+use crate::Vec3;
+pub use guide::GUIDE_CELL;
+use guide::{GuideGrid, Search};
+
+/// Where and why the integration gave up.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stall {
+    /// The point, m.
+    pub at: Vec3,
+    /// What happened ("unreachable: the goal is enclosed by obstacles 3 (pier), 7 (cone)",
+    /// "non-finite velocity", "step limit reached", ...).
+    pub reason: String,
+    /// The obstacles enclosing the start or the goal (indices, ascending) when unreachable.
+    #[serde(default)]
+    pub enclosing: Vec<usize>,
+}
+
+/// A planned path and its figures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// The path, start first, m.
+    pub points: Vec<Vec3>,
+    /// Whether the goal was reached within the tolerance.
+    pub reached: bool,
+    /// Why not, where not.
+    pub stall: Option<Stall>,
+    /// Length, smoothness, clearance, steps, planning time.
+    pub metrics: PathMetrics,
+    /// How many times the global guide was called.
+    pub escapes: usize,
+}
+
+/// Plans from `start` through `field` (the start is projected into the planning space).
+pub fn plan(field: &FlowField, start: Vec3) -> Plan {
+    let t0 = Instant::now();
+    let (points, reached, stall, escapes) = integrate(field, field.project(start));
+    let planning_time_s = t0.elapsed().as_secs_f64();
+    let mut metrics = path_metrics(&points, field.obstacles());
+    metrics.planning_time_s = planning_time_s;
+    Plan {
+        points,
+        reached,
+        stall,
+        metrics,
+        escapes,
+    }
+}
+
+/// Plans without computing the metrics (the timed part of [`plan`]): the points (resampled at
+/// `[planner] spacing`), whether the goal was reached, the stall, and the guide calls.
+pub fn integrate(field: &FlowField, start: Vec3) -> (Vec<Vec3>, bool, Option<Stall>, usize) {
+    let mut run = Streamline::new(field, start);
+    let stall = run.run();
+    let points = resample(&run.points, field.config().spacing);
+    (points, stall.is_none(), stall, run.escapes)
+}
+
+/// Largest turn of the flow's direction over one step, rad.
+pub const TURN: f64 = 0.12;
+
+/// A step may be up to `C Δt` plus this many times the clearance.
+pub const CLEARANCE_GAIN: f64 = 2.0;
+
+/// Most guide calls in one plan (a streamline that cannot follow its guide gives up).
+const MAX_GUIDES: usize = 12;
+
+/// Steps without getting closer to the target after which the streamline counts as creeping.
+const CREEP_STEPS: usize = 60;
+
+/// Metres travelled without getting closer to the target after which the streamline counts as
+/// looping (at least this, and 20 D0).
+const LOOP_LENGTH: f64 = 10.0;
+
+/// The integration's state: where it is, what it heads for, what it has seen.
+struct Streamline<'a> {
+    field: &'a FlowField,
+    goal: Vec3,
+    p: Vec3,
+    points: Vec<Vec3>,
+    memo: FlowMemo,
+    sample: FlowSample,
+    step: StepControl,
+    progress: Progress,
+    /// The sub-goals being followed, if the guide was called.
+    guide: Option<Follow>,
+    /// The guide's grid (built on the first call, reused by later ones).
+    grid: Option<GuideGrid>,
+    escapes: usize,
+    /// Whether 3d mode's route over the obstacles has been taken.
+    over: bool,
+    near: Vec<usize>,
+}
+
+impl<'a> Streamline<'a> {
+    fn new(field: &'a FlowField, start: Vec3) -> Self {
+        Self {
+            field,
+            goal: field.goal(),
+            p: start,
+            points: vec![start],
+            memo: FlowMemo::default(),
+            sample: FlowSample::default(),
+            step: StepControl::default(),
+            progress: Progress::default(),
+            guide: None,
+            grid: None,
+            escapes: 0,
+            over: false,
+            near: Vec::new(),
+        }
+    }
+
+    /// Integrates until the goal (`None`) or a stall (where and why).
+    fn run(&mut self) -> Option<Stall> {
+        let cfg = self.field.config();
+        for _ in 0..cfg.max_steps {
+            let dgoal = (self.goal - self.p).norm();
+            if dgoal <= cfg.goal_tolerance {
+                return None;
+            }
+            let target = self.target();
+            self.field
+                .sample_towards(&self.p, &target, &mut self.memo, &mut self.sample);
+            let v = band_guard(self.field, &self.sample);
+            if !v.iter().all(|c| c.is_finite()) {
+                return Some(stall(self.p, "non-finite velocity"));
+            }
+            let dtarget = (target - self.p).norm();
+            if self.progress.caught(v.norm() / cfg.speed, cfg.d0) {
+                if let Err(s) = self.escape() {
+                    return Some(s);
+                }
+                continue;
+            }
+            let Some(dir) = v.try_normalize(1e-12) else {
+                self.progress.update(dtarget, 0.0);
+                continue;
+            };
+            let len = self.step.length(self.field, &self.sample, &dir, dtarget.min(dgoal));
+            let len = self.certify(&dir, len);
+            self.advance(dir, len);
+            self.progress.update((target - self.p).norm(), len);
+        }
+        Some(stall(self.p, "step limit reached"))
+    }
+
+    /// The point the flow heads for: the goal, or the guide's current sub-goal.
+    fn target(&mut self) -> Vec3 {
+        match (&mut self.guide, &mut self.grid) {
+            (Some(f), grid) => {
+                if f.advance(&self.p, grid.as_mut(), self.field.config().d0) {
+                    self.progress.reset();
+                }
+                f.path[f.index]
+            }
+            (None, _) => self.goal,
+        }
+    }
+
+    /// Shortens a step of `len` along `dir` to what [`FlowField::safe_step`] certifies, and
+    /// halves it while its end would lie inside an obstacle (F < 1).
+    fn certify(&mut self, dir: &Vec3, len: f64) -> f64 {
+        let field = self.field;
+        let mut len = len.min(field.safe_step(&self.sample, dir));
+        let near = &mut self.near;
+        let mut inside = |x: &Vec3| {
+            field.obstacles_near(x, 0.0, near);
+            near.iter().any(|&k| {
+                let q = &field.obstacles()[k];
+                // Bounding-sphere test first: F is only evaluated where it can be < 1.
+                (x - q.center).norm_squared() < q.bounding_radius().powi(2) && q.value(x) < 1.0
+            })
+        };
+        for _ in 0..40 {
+            if !inside(&field.project(self.p + dir * len)) {
+                return len;
+            }
+            len *= 0.5;
+        }
+        0.0
+    }
+
+    /// Moves `len` along `dir` and records the point.
+    fn advance(&mut self, dir: Vec3, len: f64) {
+        self.p = self.field.project(self.p + dir * len);
+        self.step.taken(dir, len);
+        self.points.push(self.p);
+    }
+
+    /// Calls the guide from here: sub-goals to follow, or the reason there are none.
+    fn escape(&mut self) -> Result<(), Stall> {
+        self.escapes += 1;
+        self.progress.reset();
+        self.step = StepControl::default();
+        if self.escapes > MAX_GUIDES {
+            return Err(stall(
+                self.p,
+                "trapped: the streamline could not follow the guide",
+            ));
+        }
+        let flat = Vec3::new(self.p.x, self.p.y, 0.0);
+        if !self.grid.as_ref().is_some_and(|g| g.covers(&flat)) {
+            self.grid = Some(GuideGrid::new(self.field, &[flat, self.goal]));
+        }
+        let grid = self.grid.as_mut().expect("built above");
+        match grid.search(&flat, &self.goal) {
+            Search::Path(path) => {
+                self.guide = Some(Follow::along(path, true));
+                Ok(())
+            }
+            Search::Enclosed { .. } if self.field.config().mode == Mode::ThreeD && !self.over => {
+                self.over = true;
+                self.guide = Some(Follow::along(over_the_top(self.field, &self.p), false));
+                Ok(())
+            }
+            Search::Enclosed {
+                goal_side,
+                obstacles,
+            } => Err(self.unreachable(goal_side, obstacles)),
+        }
+    }
+
+    /// The stall of an enclosed start or goal, naming the obstacles.
+    fn unreachable(&self, goal_side: bool, obstacles: Vec<usize>) -> Stall {
+        let which = if goal_side { "goal" } else { "start" };
+        let names: Vec<String> = obstacles
+            .iter()
+            .map(|&k| format!("{k} ({})", self.field.obstacles()[k].label))
+            .collect();
+        let reason = if names.is_empty() {
+            format!("unreachable: no free water within D0 of the {which}")
+        } else {
+            format!(
+                "unreachable: the {which} is enclosed by obstacle{} {} (no path keeps D0 = {} m)",
+                if names.len() > 1 { "s" } else { "" },
+                names.join(", "),
+                self.field.config().d0
+            )
+        };
+        Stall {
+            at: self.p,
+            reason,
+            enclosing: obstacles,
+        }
+    }
+}
+
+/// 3d mode's route over the obstacles: straight up from `p` to above the highest obstacle
+/// (plus 2 D0), across to above the goal, down to the goal.
+fn over_the_top(field: &FlowField, p: &Vec3) -> Vec<Vec3> {
+    let d0 = field.config().d0;
+    let top = field
+        .obstacles()
+        .iter()
+        .map(|q| q.center.z - q.axes.z)
+        .fold(0.0, f64::min)
+        - 2.0 * d0;
+    let g = field.goal();
+    vec![
+        Vec3::new(p.x, p.y, top),
+        Vec3::new(g.x, g.y, top),
+        g,
+    ]
+}
+
+/// Sub-goals being followed.
+struct Follow {
+    path: Vec<Vec3>,
+    /// The current sub-goal.
+    index: usize,
+    /// Whether the path is the guide's grid path (sub-goals advance by sight) or a few
+    /// waypoints (they advance when near).
+    grid: bool,
+}
+
+impl Follow {
+    fn along(path: Vec<Vec3>, grid: bool) -> Self {
+        Self {
+            path,
+            index: 0,
+            grid,
+        }
+    }
+
+    /// Moves the sub-goal on: past every node within reach of `p`, then (grid paths) ahead
+    /// while the next nodes are in sight. Returns whether it moved.
+    fn advance(&mut self, p: &Vec3, grid: Option<&mut GuideGrid>, d0: f64) -> bool {
+        let before = self.index;
+        let last = self.path.len() - 1;
+        let reach = if self.grid { 0.5 } else { d0.max(0.5) };
+        while self.index < last && (self.path[self.index] - p).norm() < reach {
+            self.index += 1;
+        }
+        if let (true, Some(g)) = (self.grid, grid) {
+            // Look ahead in strides of eight nodes, a few strides a step, up to 12 m away.
+            let stride = 8;
+            for _ in 0..4 {
+                let next = (self.index + stride).min(last);
+                if next == self.index
+                    || (self.path[next] - p).norm() > 12.0
+                    || !g.visible(p, &self.path[next])
+                {
+                    break;
+                }
+                self.index = next;
+            }
+        }
+        self.index != before
+    }
+}
+
+/// The step length: grows with the clearance, shrinks with the curvature.
+#[derive(Clone, Copy, Debug, Default)]
+struct StepControl {
+    /// The previous step's direction and length, m.
+    previous: Option<(Vec3, f64)>,
+}
+
+impl StepControl {
+    /// The next step along `dir`, m (before the certificate): `C Δt` plus half the clearance
+    /// beyond the safety band, at most twice the previous step, at most the step over which the
+    /// flow would turn by [`TURN`] at the curvature just seen, at least `C Δt`, at most `limit`.
+    fn length(&self, field: &FlowField, sample: &FlowSample, dir: &Vec3, limit: f64) -> f64 {
+        let cfg = field.config();
+        let ds = cfg.speed * cfg.step;
+        let clear = sample.clearance_bound.min(1e6);
+        let mut len = ds + CLEARANCE_GAIN * clear.max(0.0);
+        match self.previous {
+            None => len = ds,
+            Some((prev, prev_len)) => {
+                len = len.min(2.0 * prev_len.max(ds));
+                let turn = prev.dot(dir).clamp(-1.0, 1.0).acos();
+                if turn > 1e-9 {
+                    // Curvature κ = turn / previous length; a step of TURN/κ turns by TURN.
+                    len = len.min(TURN * prev_len / turn);
+                }
+            }
+        }
+        len.max(ds).min(limit.max(0.0))
+    }
+
+    fn taken(&mut self, dir: Vec3, len: f64) {
+        if len > 0.0 {
+            self.previous = Some((dir, len));
+        }
+    }
+}
+
+/// Watches the distance to the target: caught when the speed vanishes, or after too many steps
+/// or metres without getting closer.
+#[derive(Clone, Copy, Debug)]
+struct Progress {
+    best: f64,
+    stale_steps: usize,
+    stale_length: f64,
+    slow: usize,
+}
+
+impl Default for Progress {
+    fn default() -> Self {
+        Self {
+            best: f64::INFINITY,
+            stale_steps: 0,
+            stale_length: 0.0,
+            slow: 0,
+        }
+    }
+}
+
+impl Progress {
+    fn reset(&mut self) {
+        *self = Self::default();
+    }
+
+    fn update(&mut self, distance: f64, moved: f64) {
+        if distance < self.best - 1e-3 {
+            self.best = distance;
+            self.stale_steps = 0;
+            self.stale_length = 0.0;
+        } else {
+            self.stale_steps += 1;
+            self.stale_length += moved;
+        }
+    }
+
+    /// Whether the streamline is caught, given its speed in units of `C`.
+    fn caught(&mut self, speed: f64, d0: f64) -> bool {
+        if speed < 1e-3 {
+            self.slow += 1;
+        } else {
+            self.slow = 0;
+        }
+        self.slow > 3
+            || self.stale_steps > CREEP_STEPS
+            || self.stale_length > LOOP_LENGTH.max(20.0 * d0)
+    }
+}
+
+/// The polyline `points` with each segment cut into equal pieces no longer than `spacing` (m):
+/// the same path, points at most `spacing` apart (`spacing = 0`: unchanged).
+pub fn resample(points: &[Vec3], spacing: f64) -> Vec<Vec3> {
+    if spacing <= 0.0 || points.len() < 2 {
+        return points.to_vec();
+    }
+    let mut out = Vec::with_capacity(points.len());
+    out.push(points[0]);
+    for w in points.windows(2) {
+        let len = (w[1] - w[0]).norm();
+        if len == 0.0 {
+            continue;
+        }
+        let n = (len / spacing).ceil().max(1.0) as usize;
+        for k in 1..n {
+            out.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
+        }
+        out.push(w[1]);
+    }
+    out
+}
+
+/// The field's velocity, kept from approaching any obstacle whose safety band `D < D0` the
+/// point is inside, and slowed in its approach to one it is near.
+///
+/// One obstacle's `P_k` already turns the paper field's flow away inside its band; where two
+/// bands overlap (a concave corner between touching boxes) their weights share and one's
+/// tangential push can drive the streamline into the other, creeping towards its surface in
+/// ever shorter steps; and the IFDS field's `h = F` knows no band at all. The velocity is
+/// therefore projected onto the cone of directions that approach none of the bands it is in
+/// ([`crate::flow::no_approach`]; in a corner that is zero, a stall the guide takes over from),
+/// and, within `D0` of a band, its approach is held to `-n̂ᵀv ≤ C (D - D0)/D0` (a barrier: the
+/// distance to the band shrinks at most geometrically, so the streamline bends onto the band
+/// instead of stepping into it and out again).
+fn band_guard(field: &FlowField, sample: &FlowSample) -> Vec3 {
+    let cfg = field.config();
+    let d0 = cfg.d0;
+    let mut v = sample.velocity;
+    let mut guard = [Vec3::zeros(); 8];
+    let mut n = 0;
+    for c in &sample.contributions {
+        let Some(d) = c.distance else { continue };
+        let normal = field.project(c.away);
+        if d < d0 {
+            if n < guard.len() {
+                guard[n] = normal;
+                n += 1;
+            }
+        } else if d < 2.0 * d0 {
+            let floor = -cfg.speed * (d - d0) / d0;
+            let vn = normal.dot(&v);
+            if vn < floor {
+                v += normal * (floor - vn);
+            }
+        }
+    }
+    if n == 0 {
+        v
+    } else {
+        field.project(crate::flow::no_approach(v, &guard[..n]))
+    }
+}
+
+/// A cheap multiplicative hasher for grid cells (SipHash is a needless cost in the hot loop;
+/// the keys are our own, not an attacker's).
+#[derive(Default)]
+struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 =
+                (self.0.rotate_left(5) ^ u64::from(*b)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+        }
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.0 = (self.0.rotate_left(5) ^ u64::from(i)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+fn stall(at: Vec3, reason: &str) -> Stall {
+    Stall {
+        at,
+        reason: reason.to_string(),
+        enclosing: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::obstacle::Superquadric;
+    use crate::scenario::{FieldKind, PlannerConfig};
+
+    fn field(obs: Vec<Superquadric>, goal: Vec3, field: FieldKind) -> FlowField {
+        let cfg = PlannerConfig {
+            field,
+            ..PlannerConfig::default()
+        };
+        FlowField::new(obs, goal, &cfg).unwrap()
+    }
+
+    #[test]
+    fn free_space_is_a_straight_line() {
+        let f = field(vec![], Vec3::new(10.0, 5.0, 0.0), FieldKind::Paper);
+        let p = plan(&f, Vec3::zeros());
+        assert!(p.reached);
+        assert!(p.metrics.smoothness < 1e-9);
+        assert!((p.metrics.length - 125f64.sqrt()).abs() < 0.5);
+    }
+
+    #[test]
+    fn head_on_sphere_is_passed() {
+        for kind in [FieldKind::Paper, FieldKind::Ifds] {
+            let q = Superquadric::sphere(Vec3::new(10.0, 10.0, 0.0), 3.0);
+            let f = field(vec![q.clone()], Vec3::new(20.0, 20.0, 0.0), kind);
+            let p = plan(&f, Vec3::zeros());
+            assert!(p.reached, "{kind:?}: {:?}", p.stall);
+            assert!(p.points.iter().all(|x| q.value(x) >= 1.0));
+        }
+    }
+
+    #[test]
+    fn long_steps_never_jump_a_thin_wall() {
+        // A 0.2 m thick box wall across the way, and 3 m steps: checking only the end points
+        // would let a step land beyond the wall; the safe step keeps every segment clear.
+        let wall = Superquadric::new(
+            "wall",
+            Vec3::new(10.0, 10.0, 0.0),
+            Vec3::new(0.1, 4.0, 1.0),
+            Vec3::new(10.0, 10.0, 10.0),
+        );
+        for kind in [FieldKind::Paper, FieldKind::Ifds] {
+            let cfg = PlannerConfig {
+                field: kind,
+                step: 3.0,
+                ..PlannerConfig::default()
+            };
+            let f = FlowField::new(vec![wall.clone()], Vec3::new(20.0, 10.0, 0.0), &cfg).unwrap();
+            let p = plan(&f, Vec3::new(0.0, 10.5, 0.0));
+            assert!(p.reached, "{kind:?}: {:?}", p.stall);
+            for w in p.points.windows(2) {
+                for j in 0..=16 {
+                    let x = w[0] + (w[1] - w[0]) * (j as f64 / 16.0);
+                    assert!(
+                        wall.value(&x) >= 1.0,
+                        "{kind:?}: segment through the wall at {x:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sphere_pocket_is_escaped() {
+        // A U of overlapping spheres opening towards the start, the goal behind it.
+        let mut obs = Vec::new();
+        for k in -3..=3 {
+            obs.push(Superquadric::sphere(
+                Vec3::new(15.0, 10.0 + 1.5 * k as f64, 0.0),
+                1.5,
+            ));
+        }
+        for k in 1..=3 {
+            obs.push(Superquadric::sphere(
+                Vec3::new(15.0 - 1.5 * k as f64, 5.5, 0.0),
+                1.5,
+            ));
+            obs.push(Superquadric::sphere(
+                Vec3::new(15.0 - 1.5 * k as f64, 14.5, 0.0),
+                1.5,
+            ));
+        }
+        for kind in [FieldKind::Paper, FieldKind::Ifds] {
+            let f = field(obs.clone(), Vec3::new(25.0, 10.0, 0.0), kind);
+            let p = plan(&f, Vec3::new(5.0, 10.0, 0.0));
+            assert!(p.reached, "{kind:?}: {:?}", p.stall);
+            for x in &p.points {
+                assert!(
+                    obs.iter().all(|q| q.value(x) >= 1.0),
+                    "{kind:?} inside at {x:?}"
+                );
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod trap_tests {
+    //! The two traps of issue 10 and an enclosed goal, in both fields and both modes.
+    use super::*;
+    use crate::obstacle::Superquadric;
+    use crate::scenario::{FieldKind, PlannerConfig};
+
+    fn rounded_box(x: f64, y: f64, a: f64, b: f64) -> Superquadric {
+        Superquadric::new(
+            "rounded box",
+            Vec3::new(x, y, 0.0),
+            Vec3::new(a, b, 2.0),
+            Vec3::new(4.0, 4.0, 10.0),
+        )
+    }
+
+    /// Plans in every field and mode and checks the path: reached, no point or segment inside
+    /// an obstacle, every point at least D0 - 1 mm from every surface.
+    fn plans_through(obs: &[Superquadric], start: Vec3, goal: Vec3) {
+        for mode in [Mode::Surface, Mode::ThreeD] {
+            for field in [FieldKind::Paper, FieldKind::Ifds] {
+                let cfg = PlannerConfig {
+                    field,
+                    mode,
+                    ..PlannerConfig::default()
+                };
+                let f = FlowField::new(obs.to_vec(), goal, &cfg).unwrap();
+                let p = plan(&f, start);
+                assert!(p.reached, "{mode:?}/{field:?}: {:?}", p.stall);
+                assert!(
+                    p.metrics.min_clearance >= cfg.d0 - 1e-3 - 1e-9,
+                    "{mode:?}/{field:?}: clearance {}",
+                    p.metrics.min_clearance
+                );
+                for w in p.points.windows(2) {
+                    for j in 0..=8 {
+                        let x = w[0] + (w[1] - w[0]) * (j as f64 / 8.0);
+                        assert!(
+                            obs.iter().all(|q| q.value(&x) >= 1.0),
+                            "{mode:?}/{field:?}: inside at {x:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn u_pocket_facing_the_start_is_escaped() {
+        // Three overlapping rounded boxes: a back wall across the way and two arms reaching
+        // towards the start, with notches where they meet.
+        let obs = vec![
+            rounded_box(20.0, 10.0, 0.8, 6.5),
+            rounded_box(15.5, 4.2, 5.0, 0.8),
+            rounded_box(15.5, 15.8, 5.0, 0.8),
+        ];
+        plans_through(&obs, Vec3::new(5.0, 10.0, 0.0), Vec3::new(32.0, 10.0, 0.0));
+    }
+
+    #[test]
+    fn long_pier_with_the_goal_behind_its_far_end() {
+        // A 45 m pier between start and goal; the goal sits behind its far end, 3 m past the
+        // pier and 3 m short of its end.
+        let pier = Superquadric::new(
+            "pier",
+            Vec3::new(20.0, -7.5, 0.0),
+            Vec3::new(0.6, 22.5, 2.0),
+            Vec3::new(10.0, 10.0, 10.0),
+        );
+        plans_through(&[pier], Vec3::new(8.0, -12.0, 0.0), Vec3::new(23.0, 12.0, 0.0));
+    }
+}
+
+#[cfg(test)]
+mod stall_tests {
+    use super::*;
+    use crate::obstacle::Superquadric;
+    use crate::scenario::{FieldKind, PlannerConfig};
+
+    #[test]
+    fn an_enclosed_goal_is_reported_as_unreachable_naming_the_ring() {
+        // A closed ring of overlapping spheres around the goal: no way in.
+        let obs: Vec<Superquadric> = (0..24)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::PI / 12.0;
+                Superquadric::sphere(
+                    Vec3::new(20.0 + 6.0 * a.cos(), 20.0 + 6.0 * a.sin(), 0.0),
+                    1.2,
+                )
+            })
+            .collect();
+        for kind in [FieldKind::Paper, FieldKind::Ifds] {
+            let cfg = PlannerConfig {
+                field: kind,
+                ..PlannerConfig::default()
+            };
+            let f = FlowField::new(obs.clone(), Vec3::new(20.0, 20.0, 0.0), &cfg).unwrap();
+            let p = plan(&f, Vec3::zeros());
+            assert!(!p.reached, "{kind:?}");
+            let s = p.stall.expect("a stall is reported");
+            assert!(
+                s.reason.starts_with("unreachable: the goal is enclosed by obstacles"),
+                "{kind:?}: {}",
+                s.reason
+            );
+            assert_eq!(s.enclosing, (0..24).collect::<Vec<_>>(), "{kind:?}");
+            // Where: at the ring, not at the start; quickly, not at the step limit.
+            let r = ((s.at.x - 20.0).powi(2) + (s.at.y - 20.0).powi(2)).sqrt();
+            assert!((4.0..9.0).contains(&r), "{kind:?}: stall at {:?}", s.at);
+            assert!(p.metrics.length < 60.0, "{kind:?}: {} m", p.metrics.length);
+            assert!(p
+                .points
+                .iter()
+                .all(|x| obs.iter().all(|q| q.value(x) >= 1.0)));
+        }
+    }
+}
