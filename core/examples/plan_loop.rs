@@ -38,7 +38,14 @@ fn main() {
     if std::env::var("DUMP").is_ok() {
         let c = rescue_core::metrics::point_clearances(&last.points, f.obstacles());
         for (w, c) in last.points.windows(2).zip(&c) {
-            println!("{:8.3} {:8.3} {:8.3} step {:.3} clearance {:.3}", w[0].x, w[0].y, w[0].z, (w[1] - w[0]).norm(), c);
+            println!(
+                "{:8.3} {:8.3} {:8.3} step {:.3} clearance {:.3}",
+                w[0].x,
+                w[0].y,
+                w[0].z,
+                (w[1] - w[0]).norm(),
+                c
+            );
         }
     }
     let ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;

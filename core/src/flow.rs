@@ -51,11 +51,12 @@ pub struct FieldOptions {
     /// Obstacles whose bounding sphere is farther than this (m) are left out of the sum: only
     /// the obstacles that can act are evaluated (through a grid index on scenes of more than 32).
     ///
-    /// Default [`DEFAULT_CULL_RADIUS`]; `None` is exact. A left-out obstacle `j` had `h_j ≥ H`
-    /// for the `H` its distance implies; it would have changed each near weight by a factor in
-    /// `[1 - (h_k - 1)/(H - 1), 1]` and added `P_j = I - O(H^-ρ)`: at 8 m and `D0 = 0.5 m`
-    /// (`H = 17`, `H^-ρ ≈ 0.07`) a change of the velocity's direction under 1 % where a near
-    /// obstacle acts, and none where nothing does (`v_T` either way).
+    /// `None` (the default) is exact; the planner culls at [`DEFAULT_CULL_RADIUS`] when the
+    /// field leaves it exact. A left-out obstacle `j` had `h_j ≥ H` for the `H` its distance
+    /// implies; it would have changed each near weight by a factor in `[1 - (h_k - 1)/(H - 1), 1]`
+    /// and added `P_j = I - O(H^-ρ)`: at 8 m and `D0 = 0.5 m` (`H = 17`, `H^-ρ ≈ 0.07`) a change
+    /// of the velocity's direction under 1 % where a near obstacle acts, and none where nothing
+    /// does (`v_T` either way).
     pub cull_radius: Option<f64>,
 }
 
@@ -65,12 +66,12 @@ impl Default for FieldOptions {
             tangent: TangentRule::Improved,
             fixed_lambda: None,
             tangent_weights: (1.0, 1.0),
-            cull_radius: Some(DEFAULT_CULL_RADIUS),
+            cull_radius: None,
         }
     }
 }
 
-/// The default culling radius of [`FieldOptions::cull_radius`], m.
+/// The planner's culling radius ([`FieldOptions::cull_radius`]) where the field is exact, m.
 pub const DEFAULT_CULL_RADIUS: f64 = 8.0;
 
 /// Per-obstacle memory between queries: the foot point's parameters (warm start) and the side
@@ -513,11 +514,12 @@ impl FlowField {
     /// The distance to a convex obstacle is a convex function, so along `dir` it stays above
     /// its tangent `D + s n̂ᵀdir` (`n̂` the unit normal at the foot, the distance's gradient):
     /// moving along or away from a convex obstacle is unbounded by it, approaching it is bounded
-    /// by `(D - 0.998 D0) / |n̂ᵀdir|` from outside the band and `D / (2 |n̂ᵀdir|)` inside it (the
+    /// by `(D - 0.9981 D0) / |n̂ᵀdir|` from outside the band and `D / (2 |n̂ᵀdir|)` inside it (the
     /// flow's normal component vanishes on the band, so the bound does not shrink to nothing
-    /// there). Non-convex obstacles bound a step towards them by half their distance (and one
-    /// leaving their nearest point not at all); those without an exact distance by half their
-    /// distance bound, whatever the direction.
+    /// there). A non-convex obstacle (the cones in 3-D) bounds any step from outside its band by
+    /// `D - 0.9981 D0` (the distance is 1-Lipschitz), from inside it a step towards it by half
+    /// its distance; those without an exact distance by half their distance bound, whatever the
+    /// direction.
     pub fn safe_step(&self, sample: &FlowSample, dir: &Vec3) -> f64 {
         // The planner keeps D0 in both readings (the paper field's streamlines keep
         // h = D*/D0 ≥ 1; the IFDS field's h = F knows no D0, the planner's band guard slides it
@@ -527,16 +529,24 @@ impl FlowField {
         for c in &sample.contributions {
             let Some(d) = c.distance else { continue };
             let closing = -c.away.dot(dir);
+            let convex = self.is_convex(c.index);
+            let outside = band > 0.0 && d > band - BAND_SLACK * band;
+            if !convex && outside {
+                // The distance is 1-Lipschitz: whatever the direction, a step this short ends
+                // outside the band (a non-convex obstacle gives no better certificate).
+                len = len.min(d - band + BAND_SLACK * band);
+                continue;
+            }
             if closing <= 0.0 {
                 // Along or away from the nearest point: no bound from a convex obstacle; from a
-                // non-convex one none either (the caller still checks the end point, F ≥ 1), so
-                // a start on its surface can move off.
+                // non-convex one inside its band none either (the caller still checks the end
+                // point, F ≥ 1), so a start on its surface can move off.
                 continue;
             }
             let d = d.max(0.0);
-            let bound = if !self.is_convex(c.index) {
+            let bound = if !convex {
                 0.5 * d
-            } else if band > 0.0 && d > band - BAND_SLACK * band {
+            } else if outside {
                 // At most to the band (less a slack, so that a gap exactly 2 D0 wide, where
                 // D - D0 → 0 at the pinch, is still passed in finite steps).
                 (d - band + BAND_SLACK * band) / closing
@@ -748,8 +758,9 @@ impl FlowField {
     }
 }
 
-/// How far (as a fraction of D0) a step may reach into a safety band from outside it.
-const BAND_SLACK: f64 = 0.002;
+/// How far (as a fraction of D0) a step may reach into a safety band from outside it (0.95 mm at
+/// D0 = 0.5 m: within the 1 mm the paths are held to, with room for rounding).
+const BAND_SLACK: f64 = 0.0019;
 
 /// The IFDS weights `w̃_k` (normalised `w_k = Π_{i≠k} (h_i - 1)/((h_k - 1) + (h_i - 1))`), with h
 /// clamped to ≥ 1 first (negative weights otherwise).

@@ -8,6 +8,7 @@
 //! 26-connected in 3-D, and a diagonal move may not cut a corner (every node of the unit box
 //! it crosses must be free).
 
+use crate::distance::shortest_distance_2d;
 use crate::error::Error;
 use crate::obstacle::Superquadric;
 use crate::Vec3;
@@ -246,6 +247,26 @@ impl OccupancyGrid {
             let half = grown.axes;
             self.block_where(&(o.center - half), &(o.center + half), |p| {
                 grown.value(p) < 1.0
+            });
+        }
+    }
+
+    /// Blocks every node of the water plane within `d0` (m) of an obstacle's waterline: inside
+    /// it (`F < 1`) or at an exact distance `D* < d0` ([`shortest_distance_2d`]). Unlike
+    /// [`OccupancyGrid::block_obstacles`] (axes grown by `d0`, which an elongated shape's safety
+    /// band overhangs at its tips) this is the D0-grown waterline itself: the truth the
+    /// planner's completeness is tested against.
+    pub fn block_waterline_bands(&mut self, obstacles: &[Superquadric], d0: f64) {
+        let d0 = if d0.is_finite() { d0.max(0.0) } else { 0.0 };
+        let z = self.origin.z;
+        for o in obstacles {
+            let Some(w) = o.cross_section(z) else {
+                continue;
+            };
+            let half = Vec3::new(w.axes[0] + d0, w.axes[1] + d0, 0.0);
+            let c = Vec3::new(w.center[0], w.center[1], z);
+            self.block_where(&(c - half), &(c + half), |p| {
+                w.value(p.x, p.y) < 1.0 || shortest_distance_2d(&w, [p.x, p.y], None).distance < d0
             });
         }
     }

@@ -86,6 +86,41 @@ pub fn astar_plan(
     Ok((grid, r))
 }
 
+/// A* on the D0-grown waterline: the water plane rasterised at `cell` (m) over every
+/// obstacle's grown bounding box, `start` and `goal`, with a free margin of three cells and the
+/// nodes on multiples of `cell`; a node is blocked within `d0` of a waterline
+/// ([`OccupancyGrid::block_waterline_bands`]). `found` exactly where a D0-clear path exists up
+/// to the cell: a gap it misses is narrower than `2 d0 + √2 cell`. The independent truth of the
+/// planner's completeness tests (the planner's own guide classifies its nodes lazily, in its
+/// own code).
+pub fn waterline_search(
+    obstacles: &[Superquadric],
+    start: &Vec3,
+    goal: &Vec3,
+    d0: f64,
+    cell: f64,
+) -> Result<AStarResult, Error> {
+    let (mut lo, mut hi) = (start.inf(goal), start.sup(goal));
+    for o in obstacles {
+        if let Some(w) = o.cross_section(0.0) {
+            let c = Vec3::new(w.center[0], w.center[1], 0.0);
+            let half = Vec3::new(w.axes[0] + d0, w.axes[1] + d0, 0.0);
+            lo = lo.inf(&(c - half));
+            hi = hi.sup(&(c + half));
+        }
+    }
+    let snap = |v: f64, up: bool| {
+        let k = (v / cell).floor() + if up { 4.0 } else { -3.0 };
+        k * cell
+    };
+    let min = Vec3::new(snap(lo.x, false), snap(lo.y, false), 0.0);
+    let max = Vec3::new(snap(hi.x, true), snap(hi.y, true), 0.0);
+    let mut grid = OccupancyGrid::new(min, max, cell, false)?;
+    grid.block_waterline_bands(obstacles, d0);
+    let flat = |p: &Vec3| Vec3::new(p.x, p.y, 0.0);
+    astar(&grid, &flat(start), &flat(goal), Heuristic::Octile)
+}
+
 /// The whole ant colony planning call: rasterise the obstacles, then run the colony.
 pub fn aco_plan(
     obstacles: &[Superquadric],

@@ -14,19 +14,20 @@
 //! enclosed, and the obstacles blocking the rim of its region are the ones that enclose it; the
 //! cost is at most twice the enclosed region, however large the open water on the other side.
 
-use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap};
-use std::hash::BuildHasherDefault;
+use std::collections::BinaryHeap;
 
-use super::CellHasher;
 use crate::distance::shortest_distance_2d;
 use crate::flow::FlowField;
 use crate::obstacle::Superellipse;
 use crate::Vec3;
 
-/// Node spacing of the guide's grid, m: a gap the guide misses is narrower than
+/// Node spacing of the guide's fine grid, m: a gap the guide misses is narrower than
 /// `2 D0 + √2 · GUIDE_CELL`.
 pub const GUIDE_CELL: f64 = 0.1;
+
+/// Node spacing of the guide's coarse grid, m: searched first (a sixth of the nodes); the fine
+/// grid is searched only where the coarse one finds no path (through a gap it misses).
+pub const COARSE_CELL: f64 = 0.25;
 
 /// Most nodes along one side of the guide's grid (a larger scene gets a coarser cell).
 const MAX_SIDE: usize = 4096;
@@ -86,8 +87,9 @@ impl Buckets {
 }
 
 impl GuideGrid {
-    /// The grid of `field`'s waterlines, covering every obstacle and the points `include`.
-    pub(crate) fn new(field: &FlowField, include: &[Vec3]) -> Self {
+    /// The grid of `field`'s waterlines with nodes `cell` apart (m), covering every obstacle and
+    /// the points `include`.
+    pub(crate) fn new(field: &FlowField, cell: f64, include: &[Vec3]) -> Self {
         let d0 = field.config().d0;
         let waterlines: Vec<(usize, Superellipse)> = (0..field.obstacles().len())
             .filter_map(|k| field.waterline(k).map(|w| (k, *w)))
@@ -110,7 +112,7 @@ impl GuideGrid {
             widen([p.x, p.y], [p.x, p.y]);
         }
         let span = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-        let cell = GUIDE_CELL.max(span / (MAX_SIDE - 8) as f64);
+        let cell = cell.max(span / (MAX_SIDE - 8) as f64);
         // A free margin of three cells round everything, the origin on a multiple of the cell.
         let origin = [
             ((lo[0] / cell).floor() - 3.0) * cell,
@@ -118,7 +120,12 @@ impl GuideGrid {
         ];
         let nx = ((hi[0] - origin[0]) / cell).ceil() as usize + 4;
         let ny = ((hi[1] - origin[1]) / cell).ceil() as usize + 4;
-        let buckets = index_waterlines(&waterlines, d0, origin, [nx as f64 * cell, ny as f64 * cell]);
+        let buckets = index_waterlines(
+            &waterlines,
+            d0,
+            origin,
+            [nx as f64 * cell, ny as f64 * cell],
+        );
         Self {
             cell,
             origin,
@@ -216,10 +223,7 @@ impl GuideGrid {
         }
         let mut side = [false; 9];
         for (s, (di, dj)) in SQUARE.iter().enumerate() {
-            side[s] = self.free(self.node(
-                (i as i64 + di) as usize,
-                (j as i64 + dj) as usize,
-            ));
+            side[s] = self.free(self.node((i as i64 + di) as usize, (j as i64 + dj) as usize));
         }
         for (s, (di, dj)) in SQUARE.iter().enumerate() {
             if !side[s] || (*di == 0 && *dj == 0) {
@@ -261,11 +265,12 @@ impl GuideGrid {
 
     /// Searches a D0-clear path from `from` to `to` on the water plane.
     pub(crate) fn search(&mut self, from: &Vec3, to: &Vec3) -> Search {
-        let mut sides = [Side::new(*to), Side::new(*from)];
+        let nodes = self.nx * self.ny;
+        let mut sides = [Side::new(*to, nodes), Side::new(*from, nodes)];
         for (s, p) in [(0, from), (1, to)] {
             for n in self.seeds(p) {
                 let h = self.heuristic(n, &sides[s].towards);
-                sides[s].push(n, 0.0, h, u32::MAX);
+                sides[s].push(n, 0.0, h, None);
             }
         }
         let mut adj = Vec::with_capacity(8);
@@ -274,14 +279,14 @@ impl GuideGrid {
                 let Some(n) = sides[s].pop() else {
                     return self.enclosed(&sides[s], s == 1);
                 };
-                if sides[1 - s].seen.contains_key(&(n as u32)) {
+                if sides[1 - s].reached(n) {
                     return Search::Path(self.join(&sides[0], &sides[1], n, to));
                 }
-                let g = sides[s].seen[&(n as u32)].g;
+                let g = f64::from(sides[s].g[n]);
                 self.neighbours(n, &mut adj);
                 for &(m, len) in &adj {
                     let h = self.heuristic(m, &sides[s].towards);
-                    sides[s].push(m, g + len, h, n as u32);
+                    sides[s].push(m, g + len, h, Some(n));
                 }
             }
         }
@@ -299,10 +304,8 @@ impl GuideGrid {
     fn join(&self, a: &Side, b: &Side, m: usize, to: &Vec3) -> Vec<Vec3> {
         let chain = |s: &Side| {
             let mut out = vec![m];
-            let mut n = s.seen[&(m as u32)].parent;
-            while n != u32::MAX {
-                out.push(n as usize);
-                n = s.seen[&n].parent;
+            while let Some(n) = s.parent(*out.last().expect("non-empty")) {
+                out.push(n);
             }
             out
         };
@@ -323,8 +326,7 @@ impl GuideGrid {
     /// The obstacles blocking the rim of the region a side exhausted.
     fn enclosed(&mut self, side: &Side, goal_side: bool) -> Search {
         let mut obstacles = Vec::new();
-        let keys: Vec<u32> = side.seen.keys().copied().collect();
-        for n in keys {
+        for &n in &side.seen {
             let (i, j) = (n as usize / self.ny, n as usize % self.ny);
             for (di, dj) in SQUARE {
                 let (a, b) = (i as i64 + di, j as i64 + dj);
@@ -405,88 +407,82 @@ fn index_waterlines(
     }
 }
 
-#[derive(Clone, Copy)]
-struct Seen {
-    g: f64,
-    parent: u32,
-    closed: bool,
+/// A heap entry: the key `f` (as the bits of a non-negative `f32`, which order as integers) in
+/// the high half, the node in the low half; `Reverse` makes the max-heap a min-heap.
+type Entry = std::cmp::Reverse<u64>;
+
+fn entry(f: f64, n: usize) -> Entry {
+    std::cmp::Reverse((u64::from((f as f32).to_bits()) << 32) | n as u64)
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Entry {
-    f: f64,
-    g: f64,
-    n: u32,
-}
+/// `link` value of a seed (no parent).
+const ROOT: u32 = u32::MAX >> 1;
+/// `link` bit of a closed node.
+const CLOSED: u32 = 1 << 31;
 
-impl PartialEq for Entry {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == Ordering::Equal
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Entry {
-    // A max-heap: smaller f first, then larger g, then the smaller node.
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.f.total_cmp(&self.f)
-            .then(self.g.total_cmp(&o.g))
-            .then(o.n.cmp(&self.n))
-    }
-}
-
-/// One end of the bidirectional search.
+/// One end of the bidirectional search, on dense arrays over the grid (zeroed pages cost
+/// nothing until touched, so a search pays for what it explores).
 struct Side {
     towards: Vec3,
     open: BinaryHeap<Entry>,
-    seen: HashMap<u32, Seen, BuildHasherDefault<CellHasher>>,
+    /// Cost from this side's seeds, cells (valid where `link != 0`).
+    g: Vec<f32>,
+    /// 0 unseen; else the parent node + 1 (or [`ROOT`]), with [`CLOSED`] set once expanded.
+    link: Vec<u32>,
+    /// The nodes seen, in order.
+    seen: Vec<u32>,
 }
 
 impl Side {
-    fn new(towards: Vec3) -> Self {
+    fn new(towards: Vec3, nodes: usize) -> Self {
         Self {
             towards,
             open: BinaryHeap::new(),
-            seen: HashMap::default(),
+            g: vec![0.0; nodes],
+            link: vec![0; nodes],
+            seen: Vec::new(),
         }
     }
 
-    fn push(&mut self, n: usize, g: f64, h: f64, parent: u32) {
-        let key = n as u32;
-        match self.seen.get_mut(&key) {
-            Some(s) if s.closed || s.g <= g => return,
-            Some(s) => {
-                s.g = g;
-                s.parent = parent;
-            }
-            None => {
-                self.seen.insert(
-                    key,
-                    Seen {
-                        g,
-                        parent,
-                        closed: false,
-                    },
-                );
-            }
+    fn reached(&self, n: usize) -> bool {
+        self.link[n] != 0
+    }
+
+    fn parent(&self, n: usize) -> Option<usize> {
+        match self.link[n] & !CLOSED {
+            ROOT | 0 => None,
+            l => Some(l as usize - 1),
         }
-        self.open.push(Entry { f: g + h, g, n: key });
+    }
+
+    fn push(&mut self, n: usize, g: f64, h: f64, parent: Option<usize>) {
+        let link = self.link[n];
+        if link & CLOSED != 0 || (link != 0 && f64::from(self.g[n]) <= g) {
+            return;
+        }
+        if link == 0 {
+            self.seen.push(n as u32);
+        }
+        self.g[n] = g as f32;
+        self.link[n] = parent.map_or(ROOT, |p| p as u32 + 1);
+        self.open.push(entry(g + WEIGHT * h, n));
     }
 
     /// The next node to expand (closed now), `None` when the side has run out.
     fn pop(&mut self) -> Option<usize> {
-        while let Some(e) = self.open.pop() {
-            let s = self.seen.get_mut(&e.n).expect("pushed nodes are seen");
-            if s.closed || e.g > s.g {
+        while let Some(std::cmp::Reverse(e)) = self.open.pop() {
+            let n = (e & 0xffff_ffff) as usize;
+            // Closed already: a stale entry (a node is pushed again when its cost drops).
+            if self.link[n] & CLOSED != 0 {
                 continue;
             }
-            s.closed = true;
-            return Some(e.n as usize);
+            self.link[n] |= CLOSED;
+            return Some(n);
         }
         None
     }
 }
+
+/// Weight of the heuristic (weighted A*: a path at most this much longer than the shortest on
+/// the grid, for far fewer expansions; the search stays exhaustive where there is none).
+const WEIGHT: f64 = 2.0;

@@ -2,18 +2,19 @@
 //! guide.
 //!
 //! **The streamline.** `ξ_{k+1} = ξ_k + s_k v̄(ξ_k)/‖v̄‖` (the paper's "recursive integration"),
-//! one named step after another ([`Streamline::run`]): sample the field, guard the velocity
+//! one named step after another (`Streamline::run`): sample the field, guard the velocity
 //! inside overlapping safety bands, watch the progress, choose the step, certify it, advance.
-//! The step `s_k` adapts ([`StepControl`]): it grows with the clearance (far from every obstacle
+//! The step `s_k` adapts (`StepControl`): it grows with the clearance (far from every obstacle
 //! the flow is nearly straight) and by at most a factor of two a step, and shrinks with the
 //! curvature, so that the flow turns by at most [`TURN`] rad a step; it is never shorter than
 //! `C Δt` (the configured step) unless the certificate says so. The certificate is
 //! [`FlowField::safe_step`]: along or away from a convex obstacle freely, towards one no farther
 //! than its safety band `D0` (or half-way to its surface from inside the band), so no step can
 //! reach a surface: in discrete time, not only in the limit, every point and every segment stays
-//! outside (F ≥ 1), and outside the bands it started outside. Only the obstacles the field's
-//! grid index returns within the culling radius are evaluated, when culling is on
-//! ([`crate::flow::FieldOptions::cull_radius`]). The output is cut into pieces of at most
+//! outside (F ≥ 1), and outside the bands it started outside. Only the obstacles that can act
+//! are evaluated: those within the culling radius ([`DEFAULT_CULL_RADIUS`] unless the field sets
+//! its own, [`crate::flow::FieldOptions::cull_radius`]), through the field's grid index on large
+//! scenes. The output is cut into pieces of at most
 //! `[planner] spacing` ([`resample`]): the same polyline, a point at least every 0.1 m by
 //! default, as every host has seen it.
 //!
@@ -41,17 +42,16 @@
 
 mod guide;
 
-use std::hash::Hasher;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::flow::{FlowField, FlowMemo, FlowSample};
+use crate::flow::{FieldOptions, FlowField, FlowMemo, FlowSample, DEFAULT_CULL_RADIUS};
 use crate::metrics::{path_metrics, PathMetrics};
 use crate::scenario::Mode;
 use crate::Vec3;
-pub use guide::GUIDE_CELL;
 use guide::{GuideGrid, Search};
+pub use guide::{COARSE_CELL, GUIDE_CELL};
 
 /// Where and why the integration gave up.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -99,7 +99,21 @@ pub fn plan(field: &FlowField, start: Vec3) -> Plan {
 
 /// Plans without computing the metrics (the timed part of [`plan`]): the points (resampled at
 /// `[planner] spacing`), whether the goal was reached, the stall, and the guide calls.
+///
+/// A field without a culling radius is integrated with [`DEFAULT_CULL_RADIUS`] (only the
+/// obstacles that can act are evaluated; the bound on what that changes is at
+/// [`crate::flow::FieldOptions::cull_radius`]).
 pub fn integrate(field: &FlowField, start: Vec3) -> (Vec<Vec3>, bool, Option<Stall>, usize) {
+    let culled;
+    let field = if field.options().cull_radius.is_none() {
+        culled = field.clone().with_options(FieldOptions {
+            cull_radius: Some(DEFAULT_CULL_RADIUS),
+            ..field.options().clone()
+        });
+        &culled
+    } else {
+        field
+    };
     let mut run = Streamline::new(field, start);
     let stall = run.run();
     let points = resample(&run.points, field.config().spacing);
@@ -134,8 +148,8 @@ struct Streamline<'a> {
     progress: Progress,
     /// The sub-goals being followed, if the guide was called.
     guide: Option<Follow>,
-    /// The guide's grid (built on the first call, reused by later ones).
-    grid: Option<GuideGrid>,
+    /// The guide's coarse and fine grids (each built on first use, reused by later calls).
+    grids: [Option<GuideGrid>; 2],
     escapes: usize,
     /// Whether 3d mode's route over the obstacles has been taken.
     over: bool,
@@ -154,7 +168,7 @@ impl<'a> Streamline<'a> {
             step: StepControl::default(),
             progress: Progress::default(),
             guide: None,
-            grid: None,
+            grids: [None, None],
             escapes: 0,
             over: false,
             near: Vec::new(),
@@ -187,7 +201,9 @@ impl<'a> Streamline<'a> {
                 self.progress.update(dtarget, 0.0);
                 continue;
             };
-            let len = self.step.length(self.field, &self.sample, &dir, dtarget.min(dgoal));
+            let len = self
+                .step
+                .length(self.field, &self.sample, &dir, dtarget.min(dgoal));
             let len = self.certify(&dir, len);
             self.advance(dir, len);
             self.progress.update((target - self.p).norm(), len);
@@ -197,14 +213,15 @@ impl<'a> Streamline<'a> {
 
     /// The point the flow heads for: the goal, or the guide's current sub-goal.
     fn target(&mut self) -> Vec3 {
-        match (&mut self.guide, &mut self.grid) {
-            (Some(f), grid) => {
-                if f.advance(&self.p, grid.as_mut(), self.field.config().d0) {
+        match &mut self.guide {
+            Some(f) => {
+                let grid = f.grid.and_then(|g| self.grids[g].as_mut());
+                if f.advance(&self.p, grid, self.field.config().d0) {
                     self.progress.reset();
                 }
                 f.path[f.index]
             }
-            (None, _) => self.goal,
+            None => self.goal,
         }
     }
 
@@ -250,25 +267,33 @@ impl<'a> Streamline<'a> {
             ));
         }
         let flat = Vec3::new(self.p.x, self.p.y, 0.0);
-        if !self.grid.as_ref().is_some_and(|g| g.covers(&flat)) {
-            self.grid = Some(GuideGrid::new(self.field, &[flat, self.goal]));
-        }
-        let grid = self.grid.as_mut().expect("built above");
-        match grid.search(&flat, &self.goal) {
-            Search::Path(path) => {
-                self.guide = Some(Follow::along(path, true));
-                Ok(())
+        let mut enclosed = None;
+        for (g, cell) in [COARSE_CELL, GUIDE_CELL].into_iter().enumerate() {
+            if !self.grids[g]
+                .as_ref()
+                .is_some_and(|grid| grid.covers(&flat))
+            {
+                self.grids[g] = Some(GuideGrid::new(self.field, cell, &[flat, self.goal]));
             }
-            Search::Enclosed { .. } if self.field.config().mode == Mode::ThreeD && !self.over => {
-                self.over = true;
-                self.guide = Some(Follow::along(over_the_top(self.field, &self.p), false));
-                Ok(())
+            let grid = self.grids[g].as_mut().expect("built above");
+            match grid.search(&flat, &self.goal) {
+                Search::Path(path) => {
+                    self.guide = Some(Follow::along(path, Some(g)));
+                    return Ok(());
+                }
+                Search::Enclosed {
+                    goal_side,
+                    obstacles,
+                } => enclosed = Some((goal_side, obstacles)),
             }
-            Search::Enclosed {
-                goal_side,
-                obstacles,
-            } => Err(self.unreachable(goal_side, obstacles)),
         }
+        let (goal_side, obstacles) = enclosed.expect("both grids searched");
+        if self.field.config().mode == Mode::ThreeD && !self.over {
+            self.over = true;
+            self.guide = Some(Follow::along(over_the_top(self.field, &self.p), None));
+            return Ok(());
+        }
+        Err(self.unreachable(goal_side, obstacles))
     }
 
     /// The stall of an enclosed start or goal, naming the obstacles.
@@ -307,11 +332,7 @@ fn over_the_top(field: &FlowField, p: &Vec3) -> Vec<Vec3> {
         .fold(0.0, f64::min)
         - 2.0 * d0;
     let g = field.goal();
-    vec![
-        Vec3::new(p.x, p.y, top),
-        Vec3::new(g.x, g.y, top),
-        g,
-    ]
+    vec![Vec3::new(p.x, p.y, top), Vec3::new(g.x, g.y, top), g]
 }
 
 /// Sub-goals being followed.
@@ -319,13 +340,13 @@ struct Follow {
     path: Vec<Vec3>,
     /// The current sub-goal.
     index: usize,
-    /// Whether the path is the guide's grid path (sub-goals advance by sight) or a few
-    /// waypoints (they advance when near).
-    grid: bool,
+    /// The guide grid (0 coarse, 1 fine) whose path this is (sub-goals advance by sight), or
+    /// `None` for a few waypoints (they advance when near).
+    grid: Option<usize>,
 }
 
 impl Follow {
-    fn along(path: Vec<Vec3>, grid: bool) -> Self {
+    fn along(path: Vec<Vec3>, grid: Option<usize>) -> Self {
         Self {
             path,
             index: 0,
@@ -338,11 +359,15 @@ impl Follow {
     fn advance(&mut self, p: &Vec3, grid: Option<&mut GuideGrid>, d0: f64) -> bool {
         let before = self.index;
         let last = self.path.len() - 1;
-        let reach = if self.grid { 0.5 } else { d0.max(0.5) };
+        let reach = if self.grid.is_some() {
+            0.5
+        } else {
+            d0.max(0.5)
+        };
         while self.index < last && (self.path[self.index] - p).norm() < reach {
             self.index += 1;
         }
-        if let (true, Some(g)) = (self.grid, grid) {
+        if let Some(g) = grid {
             // Look ahead in strides of eight nodes, a few strides a step, up to 12 m away.
             let stride = 8;
             for _ in 0..4 {
@@ -507,26 +532,6 @@ fn band_guard(field: &FlowField, sample: &FlowSample) -> Vec3 {
         v
     } else {
         field.project(crate::flow::no_approach(v, &guard[..n]))
-    }
-}
-
-/// A cheap multiplicative hasher for grid cells (SipHash is a needless cost in the hot loop;
-/// the keys are our own, not an attacker's).
-#[derive(Default)]
-struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 =
-                (self.0.rotate_left(5) ^ u64::from(*b)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-        }
-    }
-    fn write_u32(&mut self, i: u32) {
-        self.0 = (self.0.rotate_left(5) ^ u64::from(i)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
     }
 }
 
@@ -706,7 +711,11 @@ mod trap_tests {
             Vec3::new(0.6, 22.5, 2.0),
             Vec3::new(10.0, 10.0, 10.0),
         );
-        plans_through(&[pier], Vec3::new(8.0, -12.0, 0.0), Vec3::new(23.0, 12.0, 0.0));
+        plans_through(
+            &[pier],
+            Vec3::new(8.0, -12.0, 0.0),
+            Vec3::new(23.0, 12.0, 0.0),
+        );
     }
 }
 
@@ -738,7 +747,8 @@ mod stall_tests {
             assert!(!p.reached, "{kind:?}");
             let s = p.stall.expect("a stall is reported");
             assert!(
-                s.reason.starts_with("unreachable: the goal is enclosed by obstacles"),
+                s.reason
+                    .starts_with("unreachable: the goal is enclosed by obstacles"),
                 "{kind:?}: {}",
                 s.reason
             );
