@@ -33,7 +33,7 @@ pub struct Args {
     pub vehicle: String,
     /// Home (origin of the local NED frame), `LAT,LON[,ALT]` in degrees and metres. Without it the
     /// vehicle's HOME_POSITION is used.
-    #[arg(long, value_parser = parse_home)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_home)]
     pub home: Option<Geodetic>,
     /// Who steers: the autopilot in AUTO (mission) or the bridge (thrusters).
     #[arg(long, value_enum, default_value_t = Control::Mission)]
@@ -186,7 +186,19 @@ pub fn prepare_scenario(
     };
     let field = planned.field.clone();
     let clearance = Box::new(move |p: &Vec3| field.clearance(p));
-    let session = Session::new(scfg, mission, controller, Some(clearance));
+    let mut session = Session::new(scfg, mission, controller, Some(clearance));
+    session.note(
+        Duration::ZERO,
+        format!(
+            "plan {:?}: {} waypoints over {:.1} m to ({:.1}, {:.1}), min segment clearance {:.2} m",
+            scenario.name,
+            planned.waypoints.len(),
+            planned.plan.metrics.length,
+            goal.x,
+            goal.y,
+            planned.min_segment_clearance
+        ),
+    );
     let mut driver = DriverOptions::new(args.vehicle.clone());
     driver.gcs = args.gcs.clone();
     driver.rate_hz = args.rate;
