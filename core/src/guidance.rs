@@ -321,7 +321,13 @@ pub fn track_force(
     let e = wrap_angle(heading - psi);
     let ce = g.spot_turn.min(std::f64::consts::PI).cos();
     let f = ((e.cos() - ce) / (1.0 - ce)).clamp(0.0, 1.0);
-    loops(p, g, s, c, heading, ws * f, yaw_rate_ff)
+    let mut out = loops(p, g, s, c, heading, ws * f, yaw_rate_ff);
+    if f == 0.0 && ur > 0.0 {
+        // Turning on the spot: the surge brought to rest within about a second (a turn that
+        // keeps drifting on drifts towards whatever made the path turn).
+        out.td[0] = out.td[0].min(-p.m11 * 5.0 * g.speed_gain * ur);
+    }
+    out
 }
 
 /// A planned path prepared for tracking: points, arc length, clearance, curvature and the
@@ -338,8 +344,11 @@ pub struct TrackedPath {
     /// averaged over a window of about 0.5 m (the streamline's steps are short and can zig-zag
     /// in a band).
     pub curvature: Vec<f64>,
-    /// Speed allowed at each point ([`crate::safety::SpeedSchedule::limit`]; 0 at the end), m/s.
+    /// Speed allowed at each point ([`crate::safety::SpeedSchedule::limit`]; 0 at the end and
+    /// at cusps, where the path turns by more than a right angle within ±0.5 m), m/s.
     pub limit: Vec<f64>,
+    /// Cusps: points where the path turns by more than a right angle within ±0.5 m.
+    pub cusp: Vec<bool>,
     /// Whether the path ends at the goal (a stalled plan ends where it stalled).
     pub reaches_goal: bool,
 }
@@ -378,12 +387,15 @@ impl TrackedPath {
             clearance,
             curvature: vec![0.0; n],
             limit: Vec::new(),
+            cusp: vec![false; n],
             reaches_goal,
         };
         // Curvature at each point from the triangle of the path's points `w` m before and after
         // it (κ = 2θ/(|AB| + |BC|), θ the turn at B): a kink of θ counts as θ over 2w, and the
         // streamline's short zig-zags within a band average out.
         let w = 0.5;
+        let mut cusp = std::mem::take(&mut path.cusp);
+        let mut turn = vec![0.0_f64; n];
         for k in 1..n.saturating_sub(1) {
             let b = path.points[k];
             let a = path.at(k, path.s[k] - w);
@@ -396,17 +408,60 @@ impl TrackedPath {
                 let th =
                     wrap_angle((c[1] - b[1]).atan2(c[0] - b[0]) - (b[1] - a[1]).atan2(b[0] - a[0]));
                 path.curvature[k] = 2.0 * th / (l1 + l2);
+                // A turn of more than a right angle within ±w (a trap's dead end, the way back
+                // out of it) is a cusp: the boat stops there and turns on the spot.
+                cusp[k] = th.abs() > std::f64::consts::FRAC_PI_2;
+                // The turn at the point itself, between its two segments.
+                let (p0, p2) = (path.points[k - 1], path.points[k + 1]);
+                turn[k] = wrap_angle(
+                    (p2[1] - b[1]).atan2(p2[0] - b[0]) - (b[1] - p0[1]).atan2(b[0] - p0[0]),
+                )
+                .abs();
             }
+        }
+        // Of a run of neighbouring cusp points only the one with the sharpest turn between its
+        // own two segments is the cusp (the dead end itself).
+        let mut k = 0;
+        while k < n {
+            if !cusp[k] {
+                k += 1;
+                continue;
+            }
+            let mut end = k;
+            while end + 1 < n && cusp[end + 1] {
+                end += 1;
+            }
+            let best = (k..=end)
+                .max_by(|&a, &b| turn[a].total_cmp(&turn[b]))
+                .unwrap_or(k);
+            for (j, c) in cusp.iter_mut().enumerate().take(end + 1).skip(k) {
+                *c = j == best;
+            }
+            k = end + 1;
         }
         let (curvature, clearance) = (&path.curvature, &path.clearance);
         let mut limit: Vec<f64> = (0..n)
-            .map(|k| sched.limit(curvature[k], clearance_factor(clearance[k], g)))
+            .map(|k| {
+                if cusp[k] {
+                    0.0
+                } else {
+                    sched.limit(curvature[k], clearance_factor(clearance[k], g))
+                }
+            })
             .collect();
         if let Some(l) = limit.last_mut() {
             *l = 0.0;
         }
         path.limit = limit;
+        path.cusp = cusp;
         path
+    }
+
+    /// The first cusp after segment `k` within `ahead` m of arc length `s_b`, if any.
+    pub fn cusp_ahead(&self, k: usize, s_b: f64, ahead: f64) -> Option<usize> {
+        (k + 1..self.points.len())
+            .take_while(|&j| self.s[j] <= s_b + ahead)
+            .find(|&j| self.cusp[j])
     }
 
     /// Length of the path, m.

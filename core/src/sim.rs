@@ -646,6 +646,16 @@ impl Simulation {
                 proj = self.track.project(pos, &mut self.segment, la_window);
             }
         }
+        if let Some(pr) = proj {
+            // At a cusp (within 10 cm, stopped by the schedule): go on from the leg after it
+            // (the nearest point would otherwise stay on the leg that led in).
+            if let Some(j) = self.track.cusp_ahead(pr.segment, pr.s, 0.1) {
+                if u_now < self.config.safety.stop_speed {
+                    self.segment = j + 1;
+                    proj = self.track.project(pos, &mut self.segment, la_window);
+                }
+            }
+        }
         let gg = &self.config.guidance;
         let Some(pr) = proj else {
             // No path to follow (a plan of one point): straight at the goal, ramped down.

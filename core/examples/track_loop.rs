@@ -1,0 +1,200 @@
+//! Closed-loop tracking sweeps, for tuning and for the figures of the safety note: the paper
+//! scene's four starts, or cluttered harbour scenes ([`rescue_core::harbour`]). Per run: arrival,
+//! time, the ratio time / (plan length / cruise speed), the flown clearance (every integration
+//! step, segments included, by the 1-Lipschitz bound), safety interventions and re-plans.
+//!
+//! ```text
+//! cargo run --release -p rescue-core --example track_loop -- paper [flow|los|both] [otter|cybership2]
+//! cargo run --release -p rescue-core --example track_loop -- harbour FIRST COUNT [flow|los|both] [otter|cybership2] [-v]
+//! ```
+
+use rescue_core::guidance::GuidanceLaw;
+use rescue_core::harbour::{harbour_scene, HarbourConfig};
+use rescue_core::scenario::Scenario;
+use rescue_core::sim::{SimConfig, SimInputs, Simulation};
+use rescue_core::vessel::VesselParams;
+
+const SCENES: [(&str, &str); 4] = [
+    ("(0,0)", include_str!("../../scenarios/paper-table2.toml")),
+    (
+        "(12,0)",
+        include_str!("../../scenarios/paper-start-12-0.toml"),
+    ),
+    (
+        "(0,10)",
+        include_str!("../../scenarios/paper-start-0-10.toml"),
+    ),
+    (
+        "(36,-2)",
+        include_str!("../../scenarios/paper-start-36-m2.toml"),
+    ),
+];
+
+/// One flown run.
+struct Flown {
+    planned: bool,
+    arrived: bool,
+    collided: bool,
+    time: f64,
+    ratio: f64,
+    worst: f64,
+    interventions: u64,
+    replans: u64,
+    /// Time and position of the worst clearance.
+    at: (f64, [f64; 3]),
+}
+
+fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
+    let d0 = sc.planner.d0;
+    let mut cfg = SimConfig::new(sc, vessel.clone()).unwrap();
+    cfg.guidance.law = law;
+    let dt = cfg.dt;
+    let mut sim = Simulation::new(cfg).unwrap();
+    let planned = sim.tracked_path().reaches_goal;
+    let len = sim.tracked_path().length();
+    let cruise = sim.schedule().cruise;
+    // Generous: 60 s plus four times the plan at cruise speed.
+    let limit = 60.0 + 4.0 * len / cruise;
+    let mut o = sim.outputs();
+    let mut prev = (o.state.eta, o.clearance);
+    let mut left = o.clearance >= d0;
+    let mut worst = f64::INFINITY;
+    let mut at = (0.0, [0.0; 3]);
+    // TRACE=t0,t1: every slot's decision in that window.
+    let trace: Option<(f64, f64)> = std::env::var("TRACE").ok().and_then(|v| {
+        let (a, b) = v.split_once(',')?;
+        Some((a.parse().ok()?, b.parse().ok()?))
+    });
+    while planned && sim.time() < limit && !o.arrived && !o.collided {
+        let mut log = Vec::new();
+        o = sim
+            .step_logged(dt, &SimInputs::default(), Some(&mut log))
+            .unwrap();
+        if let (Some(r), Some(w)) = (log.first(), &trace) {
+            if r.time >= w.0 && r.time <= w.1 {
+                println!(
+                    "    t {:.1} x {:.3} y {:.3} psi {:.3} u {:.3} v {:.3} r {:.3} e {:.3} c {:.3} td {:.1?}",
+                    r.time, r.state.eta[0], r.state.eta[1], r.state.eta[2], r.state.nu[0], r.state.nu[1], r.state.nu[2], r.cross_track, o.clearance, r.td
+                );
+            }
+        }
+        let l = (o.state.eta[0] - prev.0[0]).hypot(o.state.eta[1] - prev.0[1]);
+        let c = (0.5 * (o.clearance + prev.1 - l)).min(o.clearance);
+        if left && c < worst {
+            worst = c;
+            at = (sim.time(), o.state.eta);
+        }
+        left |= o.clearance >= d0;
+        prev = (o.state.eta, o.clearance);
+    }
+    Flown {
+        planned,
+        arrived: o.arrived,
+        collided: o.collided,
+        time: sim.time(),
+        ratio: sim.time() / (len / cruise),
+        worst,
+        interventions: o.safety_interventions,
+        replans: o.replans,
+        at,
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let verbose = args.iter().any(|a| a == "-v");
+    let pos: Vec<&str> = args
+        .iter()
+        .map(String::as_str)
+        .filter(|a| *a != "-v")
+        .collect();
+    let harbour = pos.first() == Some(&"harbour");
+    let rest = if harbour {
+        &pos[3.min(pos.len())..]
+    } else {
+        &pos[1.min(pos.len())..]
+    };
+    let laws: Vec<GuidanceLaw> = match rest.first().copied() {
+        Some("flow") => vec![GuidanceLaw::Flow],
+        Some("los") => vec![GuidanceLaw::Los],
+        _ => vec![GuidanceLaw::Flow, GuidanceLaw::Los],
+    };
+    let vessel = match rest.get(1).copied() {
+        Some("cybership2") => VesselParams::cybership2(),
+        _ => VesselParams::otter(),
+    };
+    let runs: Vec<(String, Scenario)> = if harbour {
+        let first: u64 = pos.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
+        let count: u64 = pos.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+        let hc = HarbourConfig::default();
+        (first..first + count)
+            .map(|s| (format!("seed {s}"), harbour_scene(s, &hc)))
+            .collect()
+    } else {
+        SCENES
+            .iter()
+            .map(|(n, t)| (n.to_string(), Scenario::from_toml_str(t, n).unwrap()))
+            .collect()
+    };
+    for law in laws {
+        let results: Vec<(String, Flown)> = std::thread::scope(|s| {
+            let chunks: Vec<&[(String, Scenario)]> =
+                runs.chunks(runs.len().div_ceil(2).max(1)).collect();
+            let handles: Vec<_> = chunks
+                .into_iter()
+                .map(|c| {
+                    let v = &vessel;
+                    s.spawn(move || {
+                        c.iter()
+                            .map(|(n, sc)| (n.clone(), fly(sc.clone(), v, law)))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap())
+                .collect()
+        });
+        let mut ratios = Vec::new();
+        let (mut planned, mut arrived, mut collided, mut below) = (0, 0, 0, 0);
+        let mut worst = (f64::INFINITY, String::new());
+        let (mut iv, mut rp) = (0, 0);
+        for (name, f) in &results {
+            if verbose || (!harbour) || (f.planned && (!f.arrived || f.worst < 0.45)) {
+                println!(
+                    "{law:?} {} {name}: planned {} arrived {} collided {} t {:.1} s ratio {:.2} worst {:.3} m interventions {} replans {}",
+                    vessel.name, f.planned, f.arrived, f.collided, f.time, f.ratio, f.worst, f.interventions, f.replans
+                );
+                if verbose {
+                    println!("    worst at t {:.2} s, pose {:.3?}", f.at.0, f.at.1);
+                }
+            }
+            if !f.planned {
+                continue;
+            }
+            planned += 1;
+            arrived += usize::from(f.arrived);
+            collided += usize::from(f.collided);
+            below += usize::from(f.worst < 0.45);
+            iv += f.interventions;
+            rp += f.replans;
+            if f.worst < worst.0 {
+                worst = (f.worst, name.clone());
+            }
+            if f.arrived {
+                ratios.push(f.ratio);
+            }
+        }
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
+        println!(
+            "{law:?} {}: {} scenes, plan reaches the goal on {planned}; arrived {arrived}, collided {collided}, below D0 - 0.05: {below}; worst flown clearance {:.3} m ({}); median time ratio {median:.2}, worst {:.2}; interventions {iv}, re-plans {rp}",
+            vessel.name,
+            results.len(),
+            worst.0,
+            worst.1,
+            ratios.last().copied().unwrap_or(f64::NAN)
+        );
+    }
+}
