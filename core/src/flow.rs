@@ -125,6 +125,8 @@ pub struct Contribution {
 /// Everything the field computed at a point.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlowSample {
+    /// The point (in the planning space), m.
+    pub point: Vec3,
     /// Target velocity `v_T`, m/s.
     pub target: Vec3,
     /// Disturbed velocity `v̄ = P̄ v_T` (eq 43), m/s.
@@ -144,6 +146,7 @@ pub struct FlowSample {
 impl Default for FlowSample {
     fn default() -> Self {
         Self {
+            point: Vec3::zeros(),
             target: Vec3::zeros(),
             velocity: Vec3::zeros(),
             contributions: Vec::new(),
@@ -430,6 +433,7 @@ impl FlowField {
             self.contributions_at(&p, &vt, dg, memo, &mut near, &mut contributions);
         normalised_weights(&mut contributions);
         *out = FlowSample {
+            point: p,
             target: vt,
             velocity: self.project(disturbed_velocity(&vt, &contributions)),
             contributions,
@@ -529,7 +533,14 @@ impl FlowField {
         for c in &sample.contributions {
             let Some(d) = c.distance else { continue };
             let closing = -c.away.dot(dir);
-            let convex = self.is_convex(c.index);
+            // From an obstacle's plane of symmetry z = z0 the obstacle lies inside the vertical
+            // cylinder over its central cross-section, whose distance is convex if that section
+            // is, equals D here and has the same (horizontal) gradient: the convex bound holds.
+            let planar = sample.point.z == self.obstacles[c.index].center.z
+                && self.obstacles[c.index]
+                    .cross_section(sample.point.z)
+                    .is_some_and(|w| w.exponents.iter().all(|&e| e >= 0.5));
+            let convex = planar || self.is_convex(c.index);
             let outside = band > 0.0 && d > band - BAND_SLACK * band;
             if !convex && outside {
                 // The distance is 1-Lipschitz: whatever the direction, a step this short ends

@@ -151,8 +151,8 @@ struct Streamline<'a> {
     /// The guide's coarse and fine grids (each built on first use, reused by later calls).
     grids: [Option<GuideGrid>; 2],
     escapes: usize,
-    /// Whether 3d mode's route over the obstacles has been taken.
-    over: bool,
+    /// Whether only the fine grid guides (after a coarse path could not be followed).
+    fine_only: bool,
     near: Vec<usize>,
 }
 
@@ -170,7 +170,7 @@ impl<'a> Streamline<'a> {
             guide: None,
             grids: [None, None],
             escapes: 0,
-            over: false,
+            fine_only: false,
             near: Vec::new(),
         }
     }
@@ -267,8 +267,18 @@ impl<'a> Streamline<'a> {
             ));
         }
         let flat = Vec3::new(self.p.x, self.p.y, 0.0);
+        // A streamline caught while following a coarse path (whose moves can graze a band
+        // between free nodes) is guided on the fine grid from then on.
+        if self.guide.as_ref().is_some_and(|f| f.grid == Some(0)) {
+            self.fine_only = true;
+        }
         let mut enclosed = None;
-        for (g, cell) in [COARSE_CELL, GUIDE_CELL].into_iter().enumerate() {
+        let first = usize::from(self.fine_only);
+        for (g, cell) in [COARSE_CELL, GUIDE_CELL]
+            .into_iter()
+            .enumerate()
+            .skip(first)
+        {
             if !self.grids[g]
                 .as_ref()
                 .is_some_and(|grid| grid.covers(&flat))
@@ -288,8 +298,9 @@ impl<'a> Streamline<'a> {
             }
         }
         let (goal_side, obstacles) = enclosed.expect("both grids searched");
-        if self.field.config().mode == Mode::ThreeD && !self.over {
-            self.over = true;
+        if self.field.config().mode == Mode::ThreeD {
+            // Over the obstacles, from wherever the streamline is (again, if it was caught on
+            // the way: every call counts against the limit).
             self.guide = Some(Follow::along(over_the_top(self.field, &self.p), None));
             return Ok(());
         }
