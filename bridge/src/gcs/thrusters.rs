@@ -28,11 +28,18 @@ pub struct CoreController {
     max_yaw: f64,
     /// Thrust commands computed.
     pub decisions: u64,
+    /// The scenario's speed C, m/s: the throttle is never asked for at or above it.
+    max_speed: f64,
 }
+
+/// Over the last this many m/s below the scenario's speed the forward throttle is ramped down
+/// to zero ([`CoreController`]'s speed governor).
+pub const SPEED_RAMP: f64 = 0.3;
 
 impl CoreController {
     /// A controller flying `scenario` with the model `vessel`.
     pub fn new(scenario: Scenario, vessel: VesselParams) -> Result<Self, String> {
+        let max_speed = scenario.planner.speed;
         let mut cfg = SimConfig::new(scenario, vessel.clone()).map_err(|e| e.to_string())?;
         cfg.control = ControlMode::ControllerOnly;
         let sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
@@ -66,6 +73,7 @@ impl CoreController {
             max_surge: max_surge.max(1e-9),
             max_yaw: max_yaw.max(1e-9),
             decisions: 0,
+            max_speed,
         })
     }
 
@@ -116,6 +124,13 @@ impl ThrustController for CoreController {
             Ok(out) => {
                 self.decisions += 1;
                 self.last = self.to_command(&out.thrust);
+                // speed governor on the measured surge speed: the throttle (what an autopilot's
+                // MANUAL mode passes to a motor of unknown strength) is never asked for at or
+                // above the scenario's speed, ramped down over the last SPEED_RAMP m/s
+                let cap = ((self.max_speed - nu[0]) / SPEED_RAMP).clamp(0.0, 1.0);
+                if self.last.surge > 0.0 {
+                    self.last.surge *= cap;
+                }
             }
             Err(e) => {
                 tracing::warn!(error = %e, "controller step failed; zero thrust");
