@@ -900,7 +900,11 @@ impl Session {
         }
         if (self.view.collision_reported || self.report.collided) && !self.report.arrived {
             self.report.collided = true;
-            let out = self.stop_messages(now);
+            let out = if self.operator.is_some() {
+                Vec::new() // the operator is in control
+            } else {
+                self.stop_messages(now)
+            };
             self.finish(now, false, Some("collision reported; run stopped".into()));
             return out;
         }
@@ -988,9 +992,17 @@ impl Session {
     }
 
     fn operator_took_control(&mut self, now: Duration, what: String) {
+        // from any stage that sends the vehicle anything: an upload under way is abandoned
+        // too (it starts again on hand-back), and a lost link is not recovered over the
+        // operator's head
         let active = matches!(
             self.stage,
-            Stage::Arm(..) | Stage::Mode(..) | Stage::Run | Stage::Resync(_)
+            Stage::Upload(..)
+                | Stage::Arm(..)
+                | Stage::Mode(..)
+                | Stage::Run
+                | Stage::Lost
+                | Stage::Resync(_)
         );
         let first = self.operator.is_none();
         self.operator = Some((what.clone(), now));
@@ -1017,10 +1029,11 @@ impl Session {
             false,
             "the operator started the mission again; resuming",
         );
-        if matches!(self.stage, Stage::Operator) {
-            self.start_arm(now)
-        } else {
-            Vec::new()
+        match self.stage {
+            // an upload the operator interrupted (or never acknowledged) starts again
+            Stage::Operator if !self.report.uploaded || self.upload_cut => self.start_upload(now),
+            Stage::Operator => self.start_arm(now),
+            _ => Vec::new(),
         }
     }
 
@@ -1642,5 +1655,41 @@ mod tests {
             .contains("can no longer be met"));
         // the end of the run sends no HOLD over the operator's head
         assert!(s.abort(Duration::from_secs(22), "timeout").is_empty());
+    }
+
+    /// Regression (bridge_session fuzz target): the operator took control during the upload,
+    /// the link was then lost, and the bridge sent HOLD over the operator's head.
+    #[test]
+    fn nothing_is_sent_while_the_operator_has_control_not_even_on_link_loss() {
+        let goal = [300.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let hb = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA).heartbeat();
+        let t0 = Duration::from_secs(1);
+        let out = s.on_message(t0, &FakeVehicle::hdr(), &hb);
+        assert!(
+            out.iter()
+                .any(|m| matches!(m, MavMessage::MISSION_COUNT(_))),
+            "{out:?}"
+        );
+        let hold = operator_command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, mode::HOLD as f32);
+        assert!(s.on_operator(t0, &hold).is_empty());
+        for k in 1..100 {
+            let out = s.on_tick(t0 + Duration::from_millis(100 * k)); // the link goes quiet
+            assert!(
+                out.is_empty(),
+                "sent while the operator has control: {out:?}"
+            );
+        }
+        assert!(s.operator_in_control() && !s.finished());
+        // handed back: the interrupted upload starts again
+        let start = operator_command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0);
+        let t = t0 + Duration::from_secs(11);
+        s.on_message(t, &FakeVehicle::hdr(), &hb);
+        let out = s.on_operator(t, &start);
+        assert!(
+            out.iter()
+                .any(|m| matches!(m, MavMessage::MISSION_COUNT(_))),
+            "{out:?}"
+        );
     }
 }

@@ -190,11 +190,14 @@ pub fn decode(frame: &MAVLinkMessageRaw, verifier: Option<&mut Verifier>, now: u
     }
 }
 
-/// `text` as STATUSTEXT: one message when it fits in 50 characters, else chunks of 50 bytes
+/// `text` (up to its first NUL) as STATUSTEXT: one message when it fits in 50 characters, else
+/// chunks of 50 bytes
 /// (cut at character boundaries) sharing the non-zero `id`, numbered by `chunk_seq`; a text
 /// whose last chunk is exactly full ends with an empty chunk, so receivers know it is complete.
 pub fn statustext_chunks(severity: MavSeverity, text: &str, id: u16) -> Vec<Message> {
-    let mut text = text;
+    // a NUL ends a STATUSTEXT: the receiver would drop the rest of that chunk and join the next
+    // chunk onto the cut one (found by the raw_frames fuzz target), so the text ends there
+    let mut text = text.split('\0').next().unwrap_or("");
     if text.len() > STATUSTEXT_MAX {
         let mut cut = STATUSTEXT_MAX;
         while !text.is_char_boundary(cut) {
@@ -354,6 +357,14 @@ mod tests {
             statustext_chunks(MavSeverity::MAV_SEVERITY_INFO, "short", 7).len(),
             1
         );
+        // a NUL ends the text (regression: the raw_frames fuzz target joined garbled chunks)
+        let nul = format!("{}\0{}", "a".repeat(30), "b".repeat(40));
+        let c = statustext_chunks(MavSeverity::MAV_SEVERITY_INFO, &nul, 2);
+        assert_eq!(c.len(), 1);
+        let Message::STATUSTEXT(s) = &c[0] else {
+            panic!()
+        };
+        assert_eq!(s.text.to_str().unwrap(), "a".repeat(30));
         // multi-byte characters are never split
         let t = "ü".repeat(60);
         for c in statustext_chunks(MavSeverity::MAV_SEVERITY_INFO, &t, 1) {
