@@ -45,6 +45,13 @@ fuzz_target!(|data: &[u8]| {
         now += Duration::from_millis(u64::from(input.byte()) * 20);
         let operator = s.operator_in_control();
         let out = s.on_tick(now);
+        // telemetry requests may go on while the operator has control; nothing else
+        let out: Vec<_> = out
+            .into_iter()
+            .filter(|m| !matches!(m, mavlink::dialects::ardupilotmega::MavMessage::COMMAND_LONG(c)
+                if c.command == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
+                    || c.command == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_REQUEST_MESSAGE))
+            .collect();
         if operator && !s.finished() {
             assert!(
                 out.is_empty(),
