@@ -1,4 +1,6 @@
-//! Links the cdylib with `exports.map`, so the FMU binary exports the `fmi2*` functions only.
+//! Links the cdylib so that the FMU binary exports the `fmi2*` functions only (`exports.map`
+//! on Linux; on Windows rustc's own export list holds exactly the crate's `#[no_mangle]`
+//! functions, which are the fmi2 ones) and carries no symbol table or debug information.
 
 fn main() {
     let dir = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
@@ -6,5 +8,8 @@ fn main() {
     println!("cargo:rerun-if-changed=exports.map");
     if target_os == "linux" {
         println!("cargo:rustc-cdylib-link-arg=-Wl,--version-script={dir}/exports.map");
+    }
+    if matches!(target_os.as_str(), "linux" | "windows") {
+        println!("cargo:rustc-cdylib-link-arg=-Wl,--strip-all");
     }
 }

@@ -37,7 +37,8 @@ pub use instance::Instance;
 /// The FMU's GUID, as in modelDescription.xml; fmi2Instantiate refuses any other.
 pub const GUID: &str = "{8c4e2f6a-51d3-4b7e-9a0c-3f1d6e5b2a90}";
 
-/// `modelIdentifier`: the binary is `binaries/linux64/RescueBoat.so`.
+/// `modelIdentifier`: the binaries are `binaries/linux64/RescueBoat.so` and
+/// `binaries/win64/RescueBoat.dll`.
 pub const MODEL_IDENTIFIER: &str = "RescueBoat";
 
 /// The names of the 34 functions an FMI 2.0 Co-Simulation binary exports.

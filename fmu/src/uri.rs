@@ -6,8 +6,27 @@ use std::path::PathBuf;
 /// `file:///home/me/my%20models/resources/`.
 ///
 /// Accepts `file:///p`, `file://localhost/p` and `file:/p`; a plain absolute path is taken as
-/// it is (some importers pass one). Anything else is an error saying why.
+/// it is (some importers pass one). On Windows a drive letter follows the slash
+/// (`file:///C:/Users/me/resources` is `C:/Users/me/resources`), and a plain `C:\...` path is
+/// taken as it is. Anything else is an error saying why.
 pub fn resource_dir(location: &str) -> Result<PathBuf, String> {
+    resource_dir_on(location, cfg!(windows))
+}
+
+/// `X:` followed by a separator or nothing: a Windows drive.
+fn drive_path(p: &str) -> bool {
+    let b = p.as_bytes();
+    b.len() >= 2
+        && b[0].is_ascii_alphabetic()
+        && b[1] == b':'
+        && (b.len() == 2 || b[2] == b'/' || b[2] == b'\\')
+}
+
+/// [`resource_dir`] with Windows' drive letters (`windows`) or without.
+fn resource_dir_on(location: &str, windows: bool) -> Result<PathBuf, String> {
+    if windows && drive_path(location) {
+        return Ok(PathBuf::from(location));
+    }
     let path = if let Some(rest) = strip_prefix_ci(location, "file:") {
         if let Some(after) = rest.strip_prefix("//") {
             // An authority: empty or "localhost" means this machine.
@@ -35,9 +54,12 @@ pub fn resource_dir(location: &str) -> Result<PathBuf, String> {
         ));
     }
     let path = path.split(['?', '#']).next().unwrap_or_default();
-    Ok(PathBuf::from(percent_decode(path).map_err(|e| {
-        format!("resource location {location:?}: {e}")
-    })?))
+    let decoded =
+        percent_decode(path).map_err(|e| format!("resource location {location:?}: {e}"))?;
+    match decoded.strip_prefix('/') {
+        Some(drive) if windows && drive_path(drive) => Ok(PathBuf::from(drive)),
+        _ => Ok(PathBuf::from(decoded)),
+    }
 }
 
 fn strip_prefix_ci<'a>(s: &'a str, prefix: &str) -> Option<&'a str> {
@@ -94,6 +116,33 @@ mod tests {
         assert_eq!(
             resource_dir("/plain/path").unwrap(),
             PathBuf::from("/plain/path")
+        );
+    }
+
+    #[test]
+    fn windows_drive_letters_follow_the_slash() {
+        let want = PathBuf::from("C:/Users/me/my models/resources");
+        for uri in [
+            "file:///C:/Users/me/my%20models/resources",
+            "file://localhost/C:/Users/me/my%20models/resources",
+            "file:/C:/Users/me/my%20models/resources",
+            "file:///C%3A/Users/me/my%20models/resources",
+        ] {
+            assert_eq!(resource_dir_on(uri, true).as_ref(), Ok(&want), "{uri}");
+        }
+        assert_eq!(
+            resource_dir_on(r"Z:\work\resources", true).unwrap(),
+            PathBuf::from(r"Z:\work\resources")
+        );
+        // Elsewhere "/C:/x" is a path like any other, and "C:\x" no absolute path.
+        assert_eq!(
+            resource_dir_on("file:///C:/x", false).unwrap(),
+            PathBuf::from("/C:/x")
+        );
+        assert!(resource_dir_on(r"C:\x", false).is_err());
+        assert_eq!(
+            resource_dir_on("file:///home/me/r", true).unwrap(),
+            PathBuf::from("/home/me/r")
         );
     }
 

@@ -10,8 +10,11 @@ import importlib.util
 import json
 import math
 import os
+import re
+import shutil
 import subprocess
 import sys
+import urllib.parse
 from pathlib import Path
 
 import numpy as np
@@ -335,3 +338,106 @@ def test_an_interpolated_goal_input_logs_one_line_per_change():
         "retargeted to goal (40.000, 0.000) m",
         "retargeted to goal (20.000, -10.000) m",
     ], retargets
+
+
+# --- the binaries as shipped: exports, stripping, glibc baseline, win64 ---------------------
+
+FMI2_FUNCTIONS = sorted(re.findall(r'"(fmi2\w+)"', (ROOT / "fmu" / "src" / "lib.rs").read_text()))
+# .ci/test packages with `package-fmu --strict` and sets this: a missing binary or tool fails.
+STRICT = os.environ.get("RESCUE_FMU_STRICT") == "1"
+
+
+def shipped(unzipped, rel):
+    path = Path(unzipped) / rel
+    if not path.is_file():
+        if STRICT:
+            pytest.fail(f"{rel} is not in {FMU}")
+        pytest.skip(f"{rel} is not in {FMU} (package-fmu skipped it)")
+    return str(path)
+
+
+def tool(*argv):
+    if shutil.which(argv[0]) is None:
+        if STRICT:
+            pytest.fail(f"{argv[0]} not found")
+        pytest.skip(f"{argv[0]} not found")
+    return subprocess.run(argv, check=True, capture_output=True, text=True).stdout
+
+
+def test_fmi2_function_list_is_the_standards_34():
+    assert len(FMI2_FUNCTIONS) == 34 and "fmi2DoStep" in FMI2_FUNCTIONS
+
+
+def test_linux64_binary_exports_only_the_fmi2_functions_and_is_stripped(unzipped):
+    so = shipped(unzipped, "binaries/linux64/RescueBoat.so")
+    defined = [line.split()[-1] for line in tool("nm", "-D", "--defined-only", so).splitlines() if line.strip()]
+    assert sorted(defined) == FMI2_FUNCTIONS
+    sections = tool("readelf", "-S", "--wide", so)
+    assert ".symtab" not in sections and ".debug_" not in sections, "not stripped"
+
+
+def test_linux64_binary_needs_glibc_2_17_at_most(unzipped):
+    so = shipped(unzipped, "binaries/linux64/RescueBoat.so")
+    versions = {tuple(int(p) for p in v.split(".")) for v in re.findall(r"GLIBC_(\d+(?:\.\d+)+)", tool("objdump", "-T", so))}
+    assert versions, "no versioned glibc symbols: is this a glibc binary?"
+    assert max(versions) <= (2, 17), f"needs GLIBC_{'.'.join(map(str, max(versions)))}"
+
+
+def test_win64_binary_exports_only_the_fmi2_functions_and_needs_only_system_dlls(unzipped):
+    dll = shipped(unzipped, "binaries/win64/RescueBoat.dll")
+    dump = tool("x86_64-w64-mingw32-objdump", "-p", dll)
+    assert "file format pei-x86-64" in dump
+    table = dump.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0]
+    exported = re.findall(r"^\s*\[\s*\d+\]\s+(\S+)$", table, re.MULTILINE)
+    assert sorted(exported) == FMI2_FUNCTIONS
+    imports = {d.lower() for d in re.findall(r"DLL Name: (\S+)", dump)}
+    system = {"kernel32.dll", "msvcrt.dll", "ntdll.dll", "userenv.dll", "ws2_32.dll", "bcryptprimitives.dll", "advapi32.dll"}
+    extra = {d for d in imports if d not in system and not d.startswith("api-ms-win-")}
+    assert not extra, f"needs DLLs a Windows machine lacks: {sorted(extra)}"
+    assert ".debug_" not in tool("x86_64-w64-mingw32-objdump", "-h", dll), "not stripped"
+
+
+def wine64():
+    for w in ("wine64", "/usr/lib/wine/wine64"):
+        if shutil.which(w):
+            return shutil.which(w)
+    return None
+
+
+def test_win64_binary_flies_the_paper_scene_under_wine_as_linux64_does(unzipped, paper_run, tmp_path):
+    dll = shipped(unzipped, "binaries/win64/RescueBoat.dll")
+    wine = wine64()
+    if wine is None:
+        if STRICT:
+            pytest.fail("wine64 not found (apt-get install wine64)")
+        pytest.skip("wine64 not found")
+    src = str(Path(__file__).with_name("fmu_win64_harness.c"))
+    exe, stand_in = tmp_path / "harness.exe", tmp_path / "bcryptprimitives.dll"
+    tool("x86_64-w64-mingw32-gcc", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(exe), src)
+    tool("x86_64-w64-mingw32-gcc", "-O2", "-shared", "-DBCRYPTPRIMITIVES_STAND_IN", "-o", str(stand_in), src, "-ladvapi32")
+
+    def windows(p):  # wine's drive Z: is the Unix root
+        return "Z:" + str(p).replace("/", "\\")
+
+    md = read_model_description(str(FMU))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    resources = "file:///Z:" + urllib.parse.quote(str(Path(unzipped) / "resources"))
+    steps = round(120 / H)
+    env = dict(os.environ, WINEPREFIX=str(ROOT / "target" / "wineprefix"), WINEDEBUG="-all")
+    out = subprocess.run(
+        [wine, str(exe), windows(dll), resources, md.guid, str(steps), str(H), str(vr["x"]), str(vr["y"]), str(vr["arrived"])]
+        + FMI2_FUNCTIONS,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    ).stdout
+    assert "missing 0" in out, out
+    final = [line.split()[1:] for line in out.splitlines() if line.startswith("final ")]
+    assert final, f"the harness did not finish:\n{out}"
+    x, y, arrived, worst, state_bytes = final[0]
+    assert (int(arrived), int(worst)) == (1, 0), out
+    assert int(state_bytes) > 1000
+    dx, dy = float(x) - paper_run["x"][steps], float(y) - paper_run["y"][steps]
+    assert paper_run["time"][steps] == pytest.approx(120.0)
+    assert math.hypot(dx, dy) <= 1e-9, f"win64 under wine and linux64 end {math.hypot(dx, dy)} m apart"

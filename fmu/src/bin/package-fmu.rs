@@ -1,11 +1,21 @@
-//! Writes `target/fmu/RescueBoat.fmu`: modelDescription.xml, `binaries/linux64/RescueBoat.so`
-//! (this package's cdylib, built beside this program), `resources/` (the scenarios and vessels
-//! of the repository, the default `scenarios/paper-table2.toml` and `vessels/otter.toml` among
-//! them) and `documentation/index.html`.
+//! Writes `target/fmu/RescueBoat.fmu`: modelDescription.xml, the binaries this machine can
+//! build of this package's cdylib, `resources/` (the scenarios and vessels of the repository,
+//! the default `scenarios/paper-table2.toml` and `vessels/otter.toml` among them) and
+//! `documentation/index.html`.
 //!
-//! Run it with `cargo run --release -p rescue-fmu --bin package-fmu`. It refuses to package an
-//! FMU whose modelDescription.xml disagrees with the crate's variable table. The archive is
-//! written to a temporary file and renamed, so a failed run leaves no half-written FMU.
+//! - `binaries/linux64/RescueBoat.so`: built with cargo-zigbuild for
+//!   `x86_64-unknown-linux-gnu.2.17`, so it needs glibc 2.17 (manylinux2014) at most; where
+//!   cargo-zigbuild cannot be found (on PATH or in `target/zig-venv/bin`) it is built against
+//!   this machine's glibc instead, and the summary says so.
+//! - `binaries/win64/RescueBoat.dll`: built for `x86_64-pc-windows-gnu` with mingw-w64's
+//!   linker; skipped, with the reason, when that Rust target or `x86_64-w64-mingw32-gcc` is
+//!   missing.
+//!
+//! Both are stripped and export the 34 fmi2 functions only (see `build.rs`). Run it with
+//! `cargo run --release -p rescue-fmu --bin package-fmu [-- --strict]`; `--strict` fails
+//! (exit 2) instead of skipping or falling back. It refuses to package an FMU whose
+//! modelDescription.xml disagrees with the crate's variable table. The archive is written to a
+//! temporary file and renamed, so a failed run leaves no half-written FMU.
 
 use rescue_fmu::description::{self, ModelDescription};
 use rescue_fmu::model::{DEFAULT_SCENARIO, DEFAULT_VESSEL};
@@ -61,7 +71,44 @@ fn tomls(dir: &Path) -> Result<Vec<PathBuf>, String> {
     Ok(out)
 }
 
+/// One platform's binary in the archive.
+struct Binary {
+    /// `binaries/<platform>/RescueBoat.<ext>`.
+    zip_path: String,
+    /// The built library.
+    file: PathBuf,
+    /// How it was built, for the summary.
+    how: String,
+}
+
+/// What `package-fmu` was asked for.
+struct Args {
+    /// Fail unless every platform was built portably (the test command's mode).
+    strict: bool,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args { strict: false };
+    for a in std::env::args().skip(1) {
+        match a.as_str() {
+            "--strict" => args.strict = true,
+            "-h" | "--help" => {
+                println!(
+                    "package-fmu [--strict]: writes target/fmu/RescueBoat.fmu with the binaries this \
+                     machine can build (linux64 against glibc 2.17 with cargo-zigbuild, else this \
+                     machine's glibc; win64 with the x86_64-pc-windows-gnu target and mingw-w64) and \
+                     says what it skipped. --strict: fail instead of skipping."
+                );
+                std::process::exit(0);
+            }
+            other => return Err(format!("unknown argument {other:?} (expected --strict)")),
+        }
+    }
+    Ok(args)
+}
+
 fn run() -> Result<PathBuf, String> {
+    let args = parse_args()?;
     let root = workspace_root();
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate this program: {e}"))?;
     let profile_dir = exe
@@ -72,7 +119,25 @@ fn run() -> Result<PathBuf, String> {
         .parent()
         .ok_or("no target directory")?
         .to_path_buf();
-    let lib = build_library(&root, &profile_dir, &target_dir)?;
+    let builder = Builder::new(&root, &profile_dir, &target_dir);
+    let mut binaries = Vec::new();
+    let mut skipped = Vec::new();
+    for platform in [Platform::Linux64, Platform::Win64] {
+        match builder.build(platform)? {
+            Built::Portable(b) => binaries.push(b),
+            Built::Fallback(b, why) => {
+                skipped.push(format!("portable {} ({why})", platform.name()));
+                binaries.push(b);
+            }
+            Built::Skipped(why) => skipped.push(format!("{} ({why})", platform.name())),
+        }
+    }
+    if args.strict && !skipped.is_empty() {
+        return Err(format!(
+            "--strict, and not every platform was built portably:\n  {}",
+            skipped.join("\n  ")
+        ));
+    }
 
     let xml_path = root.join("modelDescription/modelDescription.xml");
     let xml = std::fs::read_to_string(&xml_path)
@@ -119,43 +184,217 @@ fn run() -> Result<PathBuf, String> {
         rescue_fmu::MODEL_IDENTIFIER,
         std::process::id()
     ));
-    let written = write_zip(&partial, &xml, &lib, &resources, &doc);
+    let written = write_zip(&partial, &xml, &binaries, &resources, &doc);
     if let Err(e) = written {
         let _ = std::fs::remove_file(&partial);
         return Err(e);
     }
     std::fs::rename(&partial, &out)
         .map_err(|e| format!("cannot move the FMU into {}: {e}", out.display()))?;
+    for b in &binaries {
+        let size = std::fs::metadata(&b.file).map_or(0, |m| m.len());
+        println!("{}: {:.2} MB, {}", b.zip_path, size as f64 / 1e6, b.how);
+    }
+    for s in &skipped {
+        println!("skipped {s}");
+    }
     Ok(out)
 }
 
-/// `cargo build -p rescue-fmu --lib` in the profile of this program; the cdylib's path.
-fn build_library(root: &Path, profile_dir: &Path, target_dir: &Path) -> Result<PathBuf, String> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = std::process::Command::new(&cargo);
-    cmd.current_dir(root)
-        .args(["build", "--quiet", "-p", "rescue-fmu", "--lib"])
-        .env("CARGO_TARGET_DIR", target_dir);
-    if profile_dir.file_name().is_some_and(|n| n == "release") {
-        cmd.arg("--release");
+/// The platforms of the archive.
+#[derive(Clone, Copy)]
+enum Platform {
+    Linux64,
+    Win64,
+}
+
+impl Platform {
+    fn name(self) -> &'static str {
+        match self {
+            Platform::Linux64 => "linux64",
+            Platform::Win64 => "win64",
+        }
     }
-    let status = cmd
+}
+
+/// The result of building one platform.
+enum Built {
+    /// Built as shipped.
+    Portable(Binary),
+    /// Built, but not as it should ship (why).
+    Fallback(Binary, String),
+    /// Not built (why).
+    Skipped(String),
+}
+
+/// The Rust target whose binaries need only glibc 2.17 (manylinux2014), via cargo-zigbuild.
+const LINUX_TARGET: &str = "x86_64-unknown-linux-gnu";
+const GLIBC_BASELINE: &str = "2.17";
+const WINDOWS_TARGET: &str = "x86_64-pc-windows-gnu";
+const MINGW_GCC: &str = "x86_64-w64-mingw32-gcc";
+
+/// Runs cargo builds of the FMU library for each platform.
+struct Builder {
+    root: PathBuf,
+    profile_dir: PathBuf,
+    target_dir: PathBuf,
+    cargo: String,
+    /// PATH for the builds: `target/zig-venv/bin` (where the test command installs
+    /// cargo-zigbuild and zig from PyPI) in front of the caller's.
+    path: std::ffi::OsString,
+}
+
+/// Whether `program args` runs and exits 0.
+fn runs(program: &str, args: &[&str], path: &std::ffi::OsStr) -> bool {
+    std::process::Command::new(program)
+        .args(args)
+        .env("PATH", path)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
         .status()
-        .map_err(|e| format!("cannot run {cargo}: {e}"))?;
-    if !status.success() {
-        return Err(format!("cargo build -p rescue-fmu --lib failed ({status})"));
+        .is_ok_and(|s| s.success())
+}
+
+impl Builder {
+    fn new(root: &Path, profile_dir: &Path, target_dir: &Path) -> Self {
+        let mut dirs = vec![target_dir.join("zig-venv/bin")];
+        if let Some(p) = std::env::var_os("PATH") {
+            dirs.extend(std::env::split_paths(&p));
+        }
+        Self {
+            root: root.to_path_buf(),
+            profile_dir: profile_dir.to_path_buf(),
+            target_dir: target_dir.to_path_buf(),
+            cargo: std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()),
+            path: std::env::join_paths(dirs).unwrap_or_default(),
+        }
     }
-    let lib = profile_dir.join("librescue_fmu.so");
-    if !lib.is_file() {
-        return Err(format!("{} was not built", lib.display()));
+
+    fn release(&self) -> bool {
+        self.profile_dir.file_name().is_some_and(|n| n == "release")
     }
-    Ok(lib)
+
+    /// `cargo <sub> -p rescue-fmu --lib [--target T]` in this program's profile.
+    fn cargo(&self, program: &str, sub: &str, target: Option<&str>) -> Result<(), String> {
+        let mut cmd = std::process::Command::new(program);
+        cmd.current_dir(&self.root)
+            .args([sub, "--quiet", "--locked", "-p", "rescue-fmu", "--lib"])
+            .env("CARGO_TARGET_DIR", &self.target_dir)
+            .env("PATH", &self.path);
+        if let Some(t) = target {
+            cmd.args(["--target", t]);
+        }
+        if self.release() {
+            cmd.arg("--release");
+        }
+        let status = cmd
+            .status()
+            .map_err(|e| format!("cannot run {program}: {e}"))?;
+        if !status.success() {
+            return Err(format!(
+                "{program} {sub} -p rescue-fmu --lib{} failed ({status})",
+                target.map_or(String::new(), |t| format!(" --target {t}"))
+            ));
+        }
+        Ok(())
+    }
+
+    fn built(
+        &self,
+        dir: &Path,
+        file: &str,
+        zip_path: String,
+        how: String,
+    ) -> Result<Binary, String> {
+        let file = dir.join(file);
+        if !file.is_file() {
+            return Err(format!("{} was not built", file.display()));
+        }
+        Ok(Binary {
+            zip_path,
+            file,
+            how,
+        })
+    }
+
+    fn profile(&self) -> &std::ffi::OsStr {
+        self.profile_dir.file_name().unwrap_or_default()
+    }
+
+    fn build(&self, platform: Platform) -> Result<Built, String> {
+        let id = rescue_fmu::MODEL_IDENTIFIER;
+        match platform {
+            Platform::Linux64 => {
+                let zip_path = format!("binaries/linux64/{id}.so");
+                let zigbuild = runs("cargo-zigbuild", &["--version"], &self.path);
+                // Where cargo-zigbuild looks for zig: on PATH, else the ziglang Python package.
+                let zig = runs("zig", &["version"], &self.path)
+                    || runs("python3", &["-m", "ziglang", "version"], &self.path);
+                if zigbuild && zig {
+                    let target = format!("{LINUX_TARGET}.{GLIBC_BASELINE}");
+                    self.cargo("cargo-zigbuild", "zigbuild", Some(&target))?;
+                    let dir = self.target_dir.join(LINUX_TARGET).join(self.profile());
+                    let how =
+                        format!("{LINUX_TARGET}, glibc {GLIBC_BASELINE} baseline (cargo-zigbuild)");
+                    return Ok(Built::Portable(self.built(
+                        &dir,
+                        "librescue_fmu.so",
+                        zip_path,
+                        how,
+                    )?));
+                }
+                self.cargo(&self.cargo, "build", None)?;
+                let b = self.built(
+                    &self.profile_dir,
+                    "librescue_fmu.so",
+                    zip_path,
+                    "this machine's glibc".into(),
+                )?;
+                let missing = if zigbuild { "zig" } else { "cargo-zigbuild" };
+                Ok(Built::Fallback(
+                    b,
+                    format!(
+                        "{missing} not found (pip install cargo-zigbuild ziglang into target/zig-venv): \
+                         built against this machine's glibc, not the {GLIBC_BASELINE} baseline"
+                    ),
+                ))
+            }
+            Platform::Win64 => {
+                let sysroot = std::process::Command::new("rustc")
+                    .args(["--print", "sysroot"])
+                    .output()
+                    .ok()
+                    .map(|o| PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()));
+                let has_std =
+                    sysroot.is_some_and(|s| s.join("lib/rustlib").join(WINDOWS_TARGET).is_dir());
+                if !has_std {
+                    return Ok(Built::Skipped(format!(
+                        "the Rust target {WINDOWS_TARGET} is not installed (rustup target add {WINDOWS_TARGET})"
+                    )));
+                }
+                if !runs(MINGW_GCC, &["--version"], &self.path) {
+                    return Ok(Built::Skipped(format!(
+                        "{MINGW_GCC} not found (apt-get install gcc-mingw-w64-x86-64)"
+                    )));
+                }
+                self.cargo(&self.cargo, "build", Some(WINDOWS_TARGET))?;
+                let dir = self.target_dir.join(WINDOWS_TARGET).join(self.profile());
+                let how = format!("{WINDOWS_TARGET} (mingw-w64)");
+                Ok(Built::Portable(self.built(
+                    &dir,
+                    "rescue_fmu.dll",
+                    format!("binaries/win64/{id}.dll"),
+                    how,
+                )?))
+            }
+        }
+    }
 }
 
 fn write_zip(
     path: &Path,
     xml: &str,
-    lib: &Path,
+    binaries: &[Binary],
     resources: &[(String, PathBuf)],
     doc: &str,
 ) -> Result<(), String> {
@@ -169,11 +408,13 @@ fn write_zip(
     let io = |e: std::io::Error| format!("zip: {e}");
     zip.start_file("modelDescription.xml", opts).map_err(ze)?;
     zip.write_all(xml.as_bytes()).map_err(io)?;
-    let binary = std::fs::read(lib).map_err(|e| format!("cannot read {}: {e}", lib.display()))?;
-    let so = format!("binaries/linux64/{}.so", rescue_fmu::MODEL_IDENTIFIER);
-    zip.start_file(so, opts.unix_permissions(0o755))
-        .map_err(ze)?;
-    zip.write_all(&binary).map_err(io)?;
+    for b in binaries {
+        let bytes =
+            std::fs::read(&b.file).map_err(|e| format!("cannot read {}: {e}", b.file.display()))?;
+        zip.start_file(b.zip_path.as_str(), opts.unix_permissions(0o755))
+            .map_err(ze)?;
+        zip.write_all(&bytes).map_err(io)?;
+    }
     for (name, file) in resources {
         let bytes =
             std::fs::read(file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
