@@ -14,7 +14,12 @@ is told about each real move of the leader only.
     pip install fmpy
     cargo run --release -p rescue-fmu --bin package-fmu
     python fmu/examples/follower.py [--fmu target/fmu/RescueBoat.fmu] [--stop 150] [--step 0.1]
-                                    [--start X,Y] [--csv follower.csv]
+                                    [--start X,Y] [--csv follower.csv] [--engine fmpy|ecos]
+
+With `--engine ecos` the same system runs in the Ecos co-simulation engine (`pip install
+ecospy`; its wheel needs libtbb.so.12, Debian's libtbb12): two models, two real connections
+(leader::x -> follower::goal_x, leader::y -> follower::goal_y) and a parameter set for the
+follower's start, which is what an SSP file of this system says.
 
 It prints one line every 10 s and a summary; the exit status is 0 when every call returned
 fmi2OK or fmi2Warning and the follower ended within 2 m of the leader, 1 otherwise.
@@ -112,6 +117,34 @@ def run(fmu_path=DEFAULT_FMU, stop=150.0, h=0.1, follower_start=(-6.0, 4.0), log
     }
 
 
+def run_ecos(fmu_path=DEFAULT_FMU, stop=150.0, h=0.1, follower_start=(-6.0, 4.0), progress=None):
+    """The same system in Ecos (ecospy). Returns `rows` as [`run`], the end `time`, and the
+    `arrived`/`collided` flags; Ecos raises on an FMU error."""
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    structure = EcosSimulationStructure()
+    for name in ("leader", "follower"):
+        structure.add_model(name, str(fmu_path))
+    for a in ("x", "y"):
+        structure.make_real_connection(f"leader::{a}", f"follower::goal_{a}")
+    structure.add_parameter_set("start", {"follower::x0": follower_start[0], "follower::y0": follower_start[1]})
+    sim = EcosSimulation(structure=structure, step_size=h)
+    sim.init(parameter_set="start")
+    rows = []
+    for k in range(int(round(stop / h))):
+        t = sim.step(1)
+        lx, ly = sim.get_real("leader::x"), sim.get_real("leader::y")
+        fx, fy = sim.get_real("follower::x"), sim.get_real("follower::y")
+        gx, gy = sim.get_real("follower::goal_x"), sim.get_real("follower::goal_y")
+        rows.append((t, lx, ly, fx, fy, math.hypot(lx - fx, ly - fy), gx, gy))
+        if progress and (k + 1) % int(round(10.0 / h)) == 0:
+            progress(rows[-1])
+    flags = {b: {n: sim.get_bool(f"{n}::{b}") for n in ("leader", "follower")} for b in ("arrived", "collided")}
+    time = sim.get_time()
+    sim.terminate()
+    return {"rows": rows, "time": time, **flags}
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--fmu", default=str(DEFAULT_FMU))
@@ -119,6 +152,7 @@ def main():
     p.add_argument("--step", type=float, default=0.1, help="communication step, s")
     p.add_argument("--start", default="-6,4", help="the follower's start X,Y (NED, m)")
     p.add_argument("--csv", help="write t, leader and follower positions, gap and goal here")
+    p.add_argument("--engine", choices=["fmpy", "ecos"], default="fmpy", help="the co-simulation master")
     a = p.parse_args()
     start = tuple(float(v) for v in a.start.split(","))
 
@@ -126,14 +160,20 @@ def main():
         t, lx, ly, fx, fy, gap, *_ = row
         print(f"t = {t:6.1f} s  leader ({lx:6.2f}, {ly:6.2f})  follower ({fx:6.2f}, {fy:6.2f})  gap {gap:5.2f} m")
 
-    r = run(a.fmu, a.stop, a.step, start, progress=progress)
+    if a.engine == "ecos":
+        r = run_ecos(a.fmu, a.stop, a.step, start, progress=progress)
+    else:
+        r = run(a.fmu, a.stop, a.step, start, progress=progress)
     if a.csv:
         with open(a.csv, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["t", "leader_x", "leader_y", "follower_x", "follower_y", "gap", "goal_x", "goal_y"])
             w.writerows(r["rows"])
-    worst = {name: max(s) for name, s in r["statuses"].items()}
     gap = r["rows"][-1][5]
+    if a.engine == "ecos":
+        print(f"ecos: t = {r['time']:.3f} s; arrived {r['arrived']}, collided {r['collided']}; final gap {gap:.3f} m")
+        return 0 if gap <= 2.0 else 1
+    worst = {name: max(s) for name, s in r["statuses"].items()}
     retargets = sum(1 for inst, _, _, m in r["log"] if inst == "follower" and "retargeted" in m)
     for inst, status, _, message in r["log"]:
         if status >= 1:

@@ -283,6 +283,23 @@ def test_follower_example_chases_the_leader(follower_start):
     assert all(m.endswith(" m") and "retargeted to goal (" in m for m in retargets), retargets[:3]
 
 
+def test_follower_as_an_ecos_system():
+    # The same two boats and connections in the Ecos engine (ecospy; its wheel needs libtbb12).
+    try:
+        import ecospy  # noqa: F401
+    except (ImportError, OSError) as e:
+        if STRICT:
+            pytest.fail(f"ecospy does not load: {e}")
+        pytest.skip(f"ecospy does not load: {e}")
+    r = load_follower().run_ecos(FMU, stop=150.0, h=H, follower_start=(-6.0, 4.0))
+    assert r["time"] == pytest.approx(150.0, abs=1e-6)
+    t, lx, ly, fx, fy, gap, gx, gy = r["rows"][-1]
+    assert math.hypot(lx - 40.0, ly - 40.0) <= 0.5 + 1e-9
+    assert gap <= 2.0, f"the follower ended {gap} m from the leader"
+    assert max(row[5] for row in r["rows"]) > 2.0
+    assert r["arrived"]["leader"] and not any(r["collided"].values())
+
+
 def run_logged(**kwargs):
     lines = []
 
