@@ -1202,7 +1202,11 @@ impl Session {
         }
         if (self.view.collision_reported || self.report.collided) && !self.report.arrived {
             self.report.collided = true;
-            let out = self.stop_messages(now);
+            let out = if self.operator.is_some() {
+                Vec::new() // the operator is in control
+            } else {
+                self.stop_messages(now)
+            };
             self.finish(now, false, Some("collision reported; run stopped".into()));
             return out;
         }
@@ -1295,9 +1299,17 @@ impl Session {
     }
 
     fn operator_took_control(&mut self, now: Duration, what: String) {
+        // from any stage that sends the vehicle anything: an upload under way is abandoned
+        // too (it starts again on hand-back), and a lost link is not recovered over the
+        // operator's head
         let active = matches!(
             self.stage,
-            Stage::Arm(..) | Stage::Mode(..) | Stage::Run | Stage::Resync(_)
+            Stage::Upload(..)
+                | Stage::Arm(..)
+                | Stage::Mode(..)
+                | Stage::Run
+                | Stage::Lost
+                | Stage::Resync(_)
         );
         let first = self.operator.is_none();
         self.operator = Some((what.clone(), now));
@@ -1324,10 +1336,11 @@ impl Session {
             false,
             "the operator started the mission again; resuming",
         );
-        if matches!(self.stage, Stage::Operator) {
-            self.start_arm(now)
-        } else {
-            Vec::new()
+        match self.stage {
+            // an upload the operator interrupted (or never acknowledged) starts again
+            Stage::Operator if !self.report.uploaded || self.upload_cut => self.start_upload(now),
+            Stage::Operator => self.start_arm(now),
+            _ => Vec::new(),
         }
     }
 
@@ -2100,5 +2113,36 @@ mod tests {
             .contains("can no longer be met"));
         // the end of the run sends no HOLD over the operator's head
         assert!(s.abort(Duration::from_secs(22), "timeout").is_empty());
+    }
+
+    /// Regression (bridge_session fuzz target): the operator took control, the link was then
+    /// lost, and the bridge sent HOLD over the operator's head.
+    #[test]
+    fn nothing_is_sent_while_the_operator_has_control_not_even_on_link_loss() {
+        let goal = [300.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        v.auto_refusals = 0;
+        run(&mut s, &mut v, goal, 10, |_, _| {});
+        let t0 = Duration::from_secs(10);
+        let hold = operator_command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, mode::HOLD as f32);
+        assert!(s.on_operator(t0, &hold).is_empty());
+        for k in 1..100 {
+            let out = s.on_tick(t0 + Duration::from_millis(100 * k)); // the link goes quiet
+                                                                      // telemetry requests (SET_MESSAGE_INTERVAL) may go on; no mode, arm or HOLD
+            let commands: Vec<_> = out
+                .iter()
+                .filter(|m| {
+                    !matches!(m, MavMessage::COMMAND_LONG(c)
+                    if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
+                        || c.command == MavCmd::MAV_CMD_REQUEST_MESSAGE)
+                })
+                .collect();
+            assert!(
+                commands.is_empty(),
+                "commanded while the operator has control: {commands:?}"
+            );
+        }
+        assert!(s.operator_in_control() && !s.finished());
     }
 }
