@@ -7,7 +7,9 @@
 //! the speed-up keeps the boot to a few seconds of wall time.
 //!
 //! - both controls reach the goal without a collision, with the bridge started during the boot,
-//!   after it, and before the vehicle is up;
+//!   after it, and before the vehicle is up; thruster control (the bridge's own speed and
+//!   heading loops on a boat it identifies) also keeps D0 − 0.05 m and the scenario's speed, on
+//!   the Otter and on the sitl's fast motorboat (`--vessel vessels/motorboat.toml`);
 //! - the bridge's picture of the boat is in its own frame (not LOCAL_POSITION_NED read as about
 //!   home), and the stream-rate reset at the end of boot is noticed and asked again;
 //! - a lossy relay between them (20 % dropped, duplicates, reordering) still completes the
@@ -78,6 +80,38 @@ fn assert_arrived_clear(o: &Outcome) {
     assert!(!r.collided, "{r:#?}");
     assert!(r.min_clearance_m.unwrap() > 0.0, "{r:#?}");
     assert_track_in_one_frame(o);
+}
+
+/// Thruster control (the bridge's own loops on an identified boat, `gcs::track`) keeps the
+/// planned clearance: never closer than D0 − 0.05 m to an obstacle (the rules of "the boat is as
+/// safe as its plan"), and never faster over ground than the scenario's speed C (+ 5 cm/s),
+/// measured over ≥ 0.5 s of vehicle time along the bridge's track.
+fn assert_thrusters_kept_d0_and_c(o: &Outcome) {
+    assert_arrived_clear(o);
+    let s = rescue_bridge::cmd::bridge::load_scenario(&scenario_path()).unwrap();
+    let (d0, c) = (s.planner.d0, s.planner.speed);
+    let r = &o.report;
+    let min = r.min_clearance_m.unwrap();
+    assert!(
+        min >= d0 - 0.05,
+        "came to {min:.3} m of an obstacle (D0 = {d0} m)"
+    );
+    let mut top: f64 = 0.0;
+    let mut j = 0;
+    for i in 0..o.track.len() {
+        while j < i && o.track[i].vehicle_t_s - o.track[j].vehicle_t_s > 0.5 {
+            j += 1;
+        }
+        let (a, b) = (&o.track[j.saturating_sub(1)], &o.track[i]);
+        let dt = b.vehicle_t_s - a.vehicle_t_s;
+        if (0.5..2.0).contains(&dt) {
+            top = top.max((b.x - a.x).hypot(b.y - a.y) / dt);
+        }
+    }
+    assert!(
+        top <= c + 0.05,
+        "{top:.2} m/s over ground, the scenario's speed is {c} m/s"
+    );
 }
 
 /// The strict boat drifts while booting and sets its EKF origin where it then is: the
@@ -195,7 +229,7 @@ async fn mission_control_started_before_the_vehicle_is_up_reaches_the_goal() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn thruster_control_started_before_the_vehicle_is_up_reaches_the_goal() {
     let (o, collision) = bridge_before_vehicle(Control::Thrusters, THRUSTER_SPEEDUP).await;
-    assert_arrived_clear(&o);
+    assert_thrusters_kept_d0_and_c(&o);
     assert_eq!(collision, None);
 }
 
@@ -210,7 +244,7 @@ async fn thruster_control_started_after_boot_reaches_the_goal() {
     ))
     .await;
     let summary = sitl.stop().await.expect("sitl summary");
-    assert_arrived_clear(&o);
+    assert_thrusters_kept_d0_and_c(&o);
     assert_eq!(summary.collision, None);
 }
 
@@ -230,7 +264,7 @@ async fn thruster_run(output: ThrusterOutput) -> Outcome {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn thruster_control_with_actuator_targets_reaches_the_goal_without_collision() {
     let o = thruster_run(ThrusterOutput::ActuatorTarget).await;
-    assert_arrived_clear(&o);
+    assert_thrusters_kept_d0_and_c(&o);
     let r = &o.report;
     assert_eq!(r.thruster_output, Some(ThrusterOutput::ActuatorTarget));
     // started during boot: the 20 Hz requests were forgotten when the boat's streams started
@@ -272,8 +306,32 @@ async fn thruster_control_with_actuator_targets_reaches_the_goal_without_collisi
 async fn thruster_control_with_rc_override_for_ardupilot_reaches_the_goal() {
     // auto: the boat announces ArduPilot, so the bridge steers with RC_CHANNELS_OVERRIDE
     let o = thruster_run(ThrusterOutput::Auto).await;
-    assert_arrived_clear(&o);
+    assert_thrusters_kept_d0_and_c(&o);
     assert_eq!(o.report.thruster_output, Some(ThrusterOutput::RcOverride));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn thruster_control_of_the_fast_motorboat_keeps_d0_and_the_scenario_speed() {
+    // `rescue sitl --vessel vessels/motorboat.toml`: 8 m/s at full throttle, five times the
+    // Otter's; the bridge is not told (it identifies the boat while driving)
+    let a = args(String::new(), Control::Mission, Until::Arrived);
+    let scenario = rescue_bridge::cmd::bridge::load_scenario(&a.scenario).expect("scenario");
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../vessels/motorboat.toml");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let hull = rescue_core::vessel::VesselParams::from_toml_str(&text, "motorboat.toml").unwrap();
+    let opts = SitlOptions::loopback(THRUSTER_SPEEDUP);
+    let sitl = start_sitl(&scenario, Some(hull), None, &opts)
+        .await
+        .expect("sitl starts");
+    let o = run_bridge(args(
+        sitl.vehicle_address(),
+        Control::Thrusters,
+        Until::Arrived,
+    ))
+    .await;
+    let summary = sitl.stop().await.expect("sitl summary");
+    assert_thrusters_kept_d0_and_c(&o);
+    assert_eq!(summary.collision, None);
 }
 
 /// What the relay does to each datagram.

@@ -19,7 +19,7 @@ use crate::gcs::session::{
     Control, MissionSource, PlanInfo, Session, SessionConfig, ThrustController, ThrusterOutput,
     Until,
 };
-use crate::gcs::thrusters::CoreController;
+use crate::gcs::track::{ResponseMap, TrackController};
 use crate::gcs::waypoints::DecimateConfig;
 use crate::geo::Geodetic;
 
@@ -193,9 +193,12 @@ pub fn prepare_scenario(
         Ok((mission_plan(datum, &p.waypoints), Some(info)))
     }));
     let controller: Option<Box<dyn ThrustController>> = match args.control {
-        Control::Thrusters => Some(Box::new(CoreController::new(
-            scenario.clone(),
-            vessel.unwrap_or_else(VesselParams::otter),
+        // the vessel file only says how the actuators are wired; what they do to the boat is
+        // identified while driving (gcs::track)
+        Control::Thrusters => Some(Box::new(TrackController::new(
+            &scenario,
+            ResponseMap::generic(),
+            &vessel.unwrap_or_else(VesselParams::otter),
         )?)),
         Control::Mission => None,
     };

@@ -27,6 +27,7 @@ pub mod ready;
 pub mod run;
 pub mod session;
 pub mod thrusters;
+pub mod track;
 pub mod upload;
 pub mod vehicle;
 pub mod waypoints;
