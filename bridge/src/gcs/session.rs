@@ -519,7 +519,9 @@ impl Session {
         let current = self
             .view
             .mission_current
-            .map(|c| c.saturating_sub(offset) + 1)
+            // a vehicle may report any seq (65535 overflowed here: found by the bridge_session
+            // fuzz target)
+            .map(|c| c.saturating_sub(offset).saturating_add(1))
             .unwrap_or(0)
             .min(total);
         Progress {
@@ -2144,5 +2146,27 @@ mod tests {
             );
         }
         assert!(s.operator_in_control() && !s.finished());
+    }
+
+    /// Regression (bridge_session fuzz target): MISSION_CURRENT seq 65535 overflowed the
+    /// progress line's waypoint number.
+    #[test]
+    fn progress_survives_any_mission_current_seq() {
+        let mut s = mission_session(Until::Arrived, [30.0, 0.0]);
+        let mut hb = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_PX4);
+        hb.mission_len = Some(3);
+        let t = Duration::from_secs(1);
+        s.on_message(t, &FakeVehicle::hdr(), &hb.heartbeat());
+        let cur = MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq: u16::MAX,
+            total: 3,
+            ..Default::default()
+        });
+        s.on_message(t, &FakeVehicle::hdr(), &cur);
+        assert_eq!(
+            s.progress(t).waypoint.0,
+            3,
+            "clamped to the plan's waypoints"
+        );
     }
 }
