@@ -749,6 +749,12 @@ impl Session {
     }
 
     fn start_upload(&mut self, now: Duration) -> Vec<MavMessage> {
+        if self.operator.is_some() {
+            // the operator took control before the upload began (found by the bridge_session
+            // fuzz target): it starts on hand-back
+            self.stage = Stage::Operator;
+            return Vec::new();
+        }
         let (sys, comp) = self.target();
         let items = mission_items(
             self.plan.home.clone(),
@@ -2167,6 +2173,33 @@ mod tests {
             s.progress(t).waypoint.0,
             3,
             "clamped to the plan's waypoints"
+        );
+    }
+
+    /// Regression (bridge_session fuzz target): the operator took control before the upload
+    /// began, and the bridge still uploaded its mission once the vehicle was ready.
+    #[test]
+    fn no_upload_starts_while_the_operator_has_control() {
+        let goal = [30.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        let hold = operator_command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, mode::HOLD as f32);
+        let mut took = false;
+        run_from(&mut s, &mut v, goal, 0, 20, |t, s, _| {
+            if !took && s.vehicle().identity.is_some() {
+                took = true;
+                return s.on_operator(t, &hold);
+            }
+            Vec::new()
+        });
+        assert!(took && s.operator_in_control());
+        assert_eq!(v.mission_len, None, "uploaded over the operator's head");
+        let start = operator_command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0);
+        let out = s.on_operator(Duration::from_secs(20), &start);
+        assert!(
+            out.iter()
+                .any(|m| matches!(m, MavMessage::MISSION_COUNT(_))),
+            "handed back: the upload starts: {out:?}"
         );
     }
 }
