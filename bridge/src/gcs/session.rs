@@ -1233,7 +1233,13 @@ impl Session {
                     LINK_TIMEOUT.as_secs_f64()
                 ),
             );
-            let out = self.stop_messages(now);
+            // not over the operator's head (found by the bridge_session fuzz target: the link
+            // was lost in a readiness stage after the operator took control)
+            let out = if self.operator.is_some() {
+                Vec::new()
+            } else {
+                self.stop_messages(now)
+            };
             self.upload_cut = matches!(self.stage, Stage::Upload(..));
             self.stage = Stage::Lost;
             return out;

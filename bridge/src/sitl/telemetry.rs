@@ -160,10 +160,12 @@ impl Scheduler {
         } else if interval_us == 0.0 {
             s.default_interval
         } else {
-            Some(
-                Duration::from_secs_f64(f64::from(interval_us) * 1e-6)
-                    .max(Duration::from_millis(1)),
-            )
+            // an interval too long for a Duration (3e38 µs) is refused, never a panic (found
+            // by the vehicle fuzz target: one such command killed the boat)
+            match Duration::try_from_secs_f64(f64::from(interval_us) * 1e-6) {
+                Ok(d) => Some(d.max(Duration::from_millis(1))),
+                Err(_) => return IntervalResult::Denied,
+            }
         };
         s.next_sim = now_sim;
         IntervalResult::Accepted

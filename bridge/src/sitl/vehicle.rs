@@ -2293,4 +2293,23 @@ mod tests {
         assert!(matches!(&out[0], Message::PARAM_VALUE(p) if p.param_value == 2.0));
         assert!(set(&mut v, "NO_SUCH_PARAM", 1.0).is_empty());
     }
+
+    /// Regression (vehicle fuzz target): SET_MESSAGE_INTERVAL of 3e38 µs panicked in
+    /// `Duration::from_secs_f64` and killed the boat.
+    #[test]
+    fn a_huge_message_interval_is_denied_not_a_panic() {
+        let mut v = boat();
+        let out = v.handle(
+            Duration::ZERO,
+            GCS,
+            &cmd(
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                [33.0, 3e38, 0., 0., 0., 0., 0.],
+            ),
+        );
+        assert_eq!(
+            ack_result(&out, MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL),
+            MavResult::MAV_RESULT_DENIED
+        );
+    }
 }
