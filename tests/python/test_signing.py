@@ -9,6 +9,7 @@ characters, `--signing-passphrase TEXT` SHA-256 of the text.
 import hashlib
 import json
 import re
+import signal
 import subprocess
 import time
 
@@ -142,3 +143,87 @@ def test_bad_signing_keys_are_bad_input(tmp_path):
                            capture_output=True, text=True, timeout=20)
         assert p.returncode == 2, (args, p.stdout, p.stderr)
         assert needle in p.stderr, (args, p.stderr)
+
+
+def test_signed_bridge_ground_station_link_takes_only_signed_peers(tmp_path):
+    """Through a signed bridge's --gcs link a signed station reaches the boat and back; an
+    unsigned peer and one with the wrong key, writing to the same socket of the bridge, are
+    dropped there (their DISARM, HOLD and parameter request take no effect) and counted."""
+    scenario = tmp_path / "far.toml"
+    scenario.write_text('name = "far"\nstart = [0.0, 0.0, 0.0]\ngoal = [400.0, 0.0, 0.0]\n')
+    s = Sitl("--signing-passphrase", PASSPHRASE, speedup=5.0)
+    gcs = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255, source_component=190,
+                                     dialect="ardupilotmega")
+    gcs.setup_signing(KEY, sign_outgoing=True)
+    gport = gcs.port.getsockname()[1]
+    peers = []
+    p = subprocess.Popen(
+        [rescue_bin(), "bridge", str(scenario),
+         "--vehicle", f"udpout:127.0.0.1:{s.ports['udp']}", "--gcs", f"udpout:127.0.0.1:{gport}",
+         "--signing-passphrase", PASSPHRASE, "--until", "arrived", "--timeout", "60"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+
+    def wait(cond, timeout):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            m = gcs.recv_match(blocking=True, timeout=0.2)
+            if m is not None and m.get_type() != "BAD_DATA" and cond(m):
+                return m
+        return None
+
+    def vehicle_hb(m):
+        return m.get_type() == "HEARTBEAT" and (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)
+
+    try:
+        # the boat armed in AUTO under the bridge, seen by the signed station through it
+        auto = wait(lambda m: vehicle_hb(m) and m.custom_mode == 10
+                    and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED, timeout=40)
+        assert auto is not None, "the bridge never set AUTO:\n" + s.output()
+        assert len(gcs.clients) == 1, gcs.clients
+        bridge_addr = next(iter(gcs.clients))  # the bridge's --gcs socket
+        for sysid, key in ((254, None), (253, hashlib.sha256(b"wrong").digest())):
+            peer = mavutil.mavlink_connection(f"udpout:{bridge_addr[0]}:{bridge_addr[1]}",
+                                              source_system=sysid, source_component=190,
+                                              dialect="ardupilotmega")
+            if key is not None:
+                peer.setup_signing(key, sign_outgoing=True)
+            peers.append(peer)
+            for _ in range(3):
+                peer.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+                peer.mav.command_long_send(1, 1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0,
+                                           0, 21196, 0, 0, 0, 0, 0)
+                peer.mav.command_long_send(1, 1, mav.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0)
+                peer.mav.param_request_read_send(1, 1, b"WP_SPEED", -1)
+        t0 = time.time()
+        seen = []
+        while time.time() - t0 < 3.0:
+            m = gcs.recv_match(blocking=True, timeout=0.2)
+            if m is not None and m.get_type() != "BAD_DATA":
+                seen.append(m)
+        hbs = [m for m in seen if vehicle_hb(m)]
+        assert len(hbs) >= 2, [m.get_type() for m in seen]
+        assert all(m.custom_mode == 10 and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED for m in hbs), \
+            [(m.custom_mode, m.base_mode) for m in hbs]
+        assert not [m for m in seen if m.get_type() == "COMMAND_ACK"], "a stranger's command was answered"
+        assert not [m for m in seen if m.get_type() == "PARAM_VALUE"], "a stranger's request was answered"
+        # the signed station is heard by the boat through the bridge, and hears it back
+        gcs.mav.param_request_read_send(1, 1, b"WP_RADIUS", -1)
+        pv = wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "WP_RADIUS", timeout=5)
+        assert pv is not None, "the signed station's request got no answer through the bridge"
+        assert gcs.mav.signing.goodsig_count > 0
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=20)
+        m = re.search(r"ground-station link: signing rejected (\d+) unsigned, (\d+) badly signed, "
+                      r"(\d+) replayed", out + err)
+        assert m, out + err
+        unsigned, bad_sig = int(m.group(1)), int(m.group(2))
+        assert unsigned >= 12 and bad_sig >= 12, m.group(0)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        for peer in peers:
+            peer.close()
+        gcs.close()
+        s.stop()

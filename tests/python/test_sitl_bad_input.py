@@ -1,7 +1,7 @@
 """What a ground station and bad input found in `rescue sitl`, each checked with pymavlink as an
 independent peer (issue 12, items 1-5 and 9):
 
-1. a southern/western `--home` after a space is a value, not an unknown flag;
+1. a southern/western `--home` after a space is a value, not an unknown flag (sitl and bridge);
 2. mission items with NaN, inf, 1e30, |lat| > 90 or |lon| > 180 are refused with
    MAV_MISSION_INVALID_PARAM5_X / 6_Y and nothing is flown;
 3. every COMMAND_LONG/COMMAND_INT is answered, unknown ids with UNSUPPORTED, and a mission
@@ -12,10 +12,12 @@ independent peer (issue 12, items 1-5 and 9):
 9. a collided boat refuses ARM and AUTO with the reason until a reboot command clears it.
 """
 
+import json
 import math
+import subprocess
 import time
 
-from sitl_helpers import ROOT, Gcs, Sitl, mavutil, offset
+from sitl_helpers import ROOT, Gcs, Sitl, distance_m, mavutil, offset, rescue_bin
 
 mav = mavutil.mavlink
 
@@ -68,6 +70,37 @@ def test_a_southern_home_after_a_space():
             assert abs(lat + 35.363261) < 1e-6 and abs(lon - 149.165230) < 1e-6
             pos = gcs.recv("GLOBAL_POSITION_INT", timeout=5)
             assert abs(pos.lat * 1e-7 + 35.363261) < 1e-5
+        finally:
+            gcs.close()
+
+
+def test_the_bridge_takes_a_southern_home_after_a_space(tmp_path):
+    """`rescue bridge --home -35.36,149.16` (a space, not `=`): the mission it uploads to a boat
+    at that home lies about it, as pymavlink downloads it."""
+    home = (-35.363261, 149.165230)
+    summary = tmp_path / "s.json"
+    with Sitl("--home", f"{home[0]},{home[1]}", speedup=5.0) as s:
+        p = subprocess.run(
+            [rescue_bin(), "bridge", str(ROOT / "scenarios" / "paper-table2.toml"),
+             "--home", f"{home[0]},{home[1]}", "--vehicle", f"udpout:127.0.0.1:{s.ports['udp']}",
+             "--until", "uploaded", "--timeout", "30", "--quiet", "--summary", str(summary)],
+            capture_output=True, text=True, timeout=60,
+        )
+        assert p.returncode == 0, p.stdout + p.stderr
+        wps = json.loads(summary.read_text())["waypoints"]
+        gcs = connect(s)
+        try:
+            gcs.m.mav.mission_request_list_send(1, 1, mav.MAV_MISSION_TYPE_MISSION)
+            c = gcs.recv("MISSION_COUNT", timeout=5)
+            assert c is not None and c.count == len(wps) + 1, (c, len(wps))
+            for seq in range(1, c.count):
+                gcs.m.mav.mission_request_int_send(1, 1, seq, mav.MAV_MISSION_TYPE_MISSION)
+                it = gcs.recv("MISSION_ITEM_INT", timeout=5, cond=lambda m, q=seq: m.seq == q)
+                assert it is not None, seq
+                n, e = wps[seq - 1]
+                want = offset(home[0], home[1], n, e)
+                assert distance_m(it.x * 1e-7, it.y * 1e-7, *want) < 0.5, (seq, it, want)
+            gcs.m.mav.mission_ack_send(1, 1, mav.MAV_MISSION_ACCEPTED, mav.MAV_MISSION_TYPE_MISSION)
         finally:
             gcs.close()
 

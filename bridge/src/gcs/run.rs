@@ -158,6 +158,16 @@ async fn open(
     Link::open_with(parsed, options).await
 }
 
+/// An event as the bridge prints it on stderr.
+fn event_line(e: &Event) -> String {
+    format!(
+        "[{:7.2} s] {}{}",
+        e.t_s,
+        if e.warning { "warning: " } else { "" },
+        e.text
+    )
+}
+
 /// Waits for the next frame on an optional channel (forever when there is none).
 async fn next<T>(rx: &mut Option<tokio::sync::mpsc::Receiver<T>>) -> Option<T> {
     match rx.as_mut() {
@@ -295,14 +305,7 @@ pub async fn drive(
             let vsys = session.vehicle().identity.map_or(1, |i| i.system_id);
             for e in &new_events {
                 if opts.print_events {
-                    pb.suspend(|| {
-                        eprintln!(
-                            "[{:7.2} s] {}{}",
-                            e.t_s,
-                            if e.warning { "warning: " } else { "" },
-                            e.text
-                        )
-                    });
+                    pb.suspend(|| eprintln!("{}", event_line(e)));
                 }
                 if let Some(g) = &gcs {
                     for m in component.statustext(e) {
@@ -320,6 +323,23 @@ pub async fn drive(
     // let the last messages (zero thrust, HOLD) leave before the link is dropped
     tokio::time::sleep(Duration::from_millis(20)).await;
     let counts = vehicle.counts();
+    // the ground-station link drops unsigned and badly signed frames as the vehicle link does;
+    // its counts go out as the run's last event (the summary's `signing` line is the vehicle's)
+    if let (Some(g), Some(_)) = (&gcs, &opts.signing) {
+        let c = g.counts();
+        let e = Event {
+            t_s: start.elapsed().as_secs_f64(),
+            warning: c.unsigned + c.bad_signature + c.replayed > 0,
+            text: format!(
+                "ground-station link: signing rejected {} unsigned, {} badly signed, {} replayed",
+                c.unsigned, c.bad_signature, c.replayed
+            ),
+        };
+        if opts.print_events {
+            eprintln!("{}", event_line(&e));
+        }
+        events.push(e);
+    }
     Ok(Outcome {
         report: session.report().clone(),
         track: session.track().to_vec(),
