@@ -25,6 +25,8 @@
 //! - [`harbour`]: seeded cluttered harbour scenes, the test and benchmark distribution.
 //! - [`traffic`]: the moving harbour: current, the drifting person, traffic, intercept, COLREG
 //!   encounters, space-time clearance.
+//! - [`moving`]: the moving harbour's planner: a flow field that knows the traffic's
+//!   velocities, space-time re-planning every slot, the COLREG starboard alteration.
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
 
@@ -37,6 +39,7 @@ pub mod flow;
 pub mod guidance;
 pub mod harbour;
 pub mod metrics;
+pub mod moving;
 pub mod obstacle;
 pub mod planner;
 pub mod scenario;

@@ -1,0 +1,73 @@
+//! Moving-harbour benchmarks: one re-plan on the paper's scene with three moving vessels
+//! (target ≤ 0.1 ms median) and one closed-loop slot with its re-plan (target ≤ 0.2 ms
+//! median). The states re-planned from are those of a kinematic run of the scene (the boat
+//! flying each plan's first slot), taken in order so the warm start is the one a run sees.
+//! They print figures; they assert nothing. Medians:
+//! `target/criterion/<name>/new/estimates.json`, key `median`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use rescue_core::moving::{round_vessel, snapshot, MovingConfig, MovingField, Replanner};
+use rescue_core::scenario::Scenario;
+use rescue_core::traffic::{Traffic, Vec2};
+
+const PAPER: &str = include_str!("../../scenarios/paper-table2.toml");
+
+fn paper_with_traffic() -> (MovingField, Vec<Traffic>) {
+    let sc = Scenario::from_toml_str(PAPER, "scenarios/paper-table2.toml").unwrap();
+    let field = MovingField::new(
+        sc.superquadrics(),
+        [40.0, 40.0],
+        &sc.planner,
+        MovingConfig::default(),
+    )
+    .unwrap();
+    let ships = vec![
+        round_vessel([14.0, 24.0], [0.0, -0.6], 1.5),
+        round_vessel([38.0, 24.0], [-0.5, 0.0], 1.5),
+        round_vessel([26.0, 44.0], [0.0, -0.5], 1.5),
+    ];
+    (field, ships)
+}
+
+/// The boat's states `(t, position, velocity)` of a kinematic run, one per slot of 0.2 s.
+fn states(field: &MovingField, ships: &[Traffic]) -> Vec<(f64, Vec2, Vec2)> {
+    let mut rp = Replanner::new(field.clone());
+    let (mut p, mut v, mut t) = ([0.0, 0.0], [0.0, 0.0], 0.0);
+    let mut out = Vec::new();
+    while t < 200.0 && (p[0] - 40.0f64).hypot(p[1] - 40.0) > 0.5 {
+        out.push((t, p, v));
+        let q = rp
+            .replan(p, v, [40.0, 40.0], &snapshot(ships, t, false))
+            .position_at(0.2);
+        v = [(q[0] - p[0]) / 0.2, (q[1] - p[1]) / 0.2];
+        p = q;
+        t += 0.2;
+    }
+    out
+}
+
+fn replan(c: &mut Criterion) {
+    let (field, ships) = paper_with_traffic();
+    let run = states(&field, &ships);
+    let mut rp = Replanner::new(field);
+    // Warm: the backbone and the memory of a first pass.
+    for (t, p, v) in &run {
+        rp.replan(*p, *v, [40.0, 40.0], &snapshot(&ships, *t, false));
+    }
+    let backbones = rp.backbones;
+    println!(
+        "moving: {} slots in the run, {backbones} backbone plans",
+        run.len()
+    );
+    let mut k = 0;
+    c.bench_function("moving/re-plan, paper scene, 3 moving vessels", |b| {
+        b.iter(|| {
+            k = (k + 1) % run.len();
+            let (t, p, v) = run[k];
+            black_box(rp.replan(p, v, [40.0, 40.0], &snapshot(&ships, t, false)))
+        })
+    });
+}
+
+criterion_group!(benches, replan);
+criterion_main!(benches);
