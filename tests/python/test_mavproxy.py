@@ -2,17 +2,19 @@
 
 MAVProxy connects to the boat over TCP and forwards everything to a pymavlink listener on its
 `--out` link; the listener must see the boat's HEARTBEAT and position through MAVProxy, and a
-mode command sent through MAVProxy must reach the boat.
+mode command sent through MAVProxy must reach the boat. Behind `rescue bridge --gcs`, MAVProxy
+shows the bridge's own STATUSTEXT whole (issue 12, item 7).
 """
 
 import os
+import socket
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
 
-from sitl_helpers import Sitl, mavutil
+from sitl_helpers import Sitl, mavutil, rescue_bin
 
 mav = mavutil.mavlink
 
@@ -106,3 +108,66 @@ def test_mavproxy_sees_heartbeat_and_position(tmp_path):
             break
         n += 1
     assert n >= 5, f"MAVProxy logged {n} GLOBAL_POSITION_INT"
+
+
+def test_mavproxy_shows_the_bridges_statustext_whole(tmp_path):
+    """MAVProxy behind `rescue bridge --gcs` shows the bridge's STATUSTEXT (component 191 of the
+    vehicle's system, in MAVLink 2 chunks): the plan line of more than 200 characters whole, and
+    the events after it. MAVProxy shows text only from its target; by default it locks onto the
+    autopilot's component (1:1) at its first heartbeat and from then on drops every other
+    component's text (a companion computer's too), so it is told to target the whole system
+    (`--target-system=1 --target-component=0`)."""
+    name = "Harbour rescue drill " + "with a very long scenario name " * 5
+    scenario = tmp_path / "long-name.toml"
+    scenario.write_text(f'name = "{name.strip()}"\nstart = [0.0, 0.0, 0.0]\ngoal = [60.0, 0.0, 0.0]\n')
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))  # a free port the OS picks, for MAVProxy to listen on
+    port = probe.getsockname()[1]
+    probe.close()
+    sitl = Sitl(speedup=5.0)
+    proxy = subprocess.Popen(
+        mavproxy_cmd()
+        + [
+            f"--master=udpin:127.0.0.1:{port}",
+            "--target-system=1",
+            "--target-component=0",
+            "--non-interactive",
+            f"--state-basedir={tmp_path}",
+            "--default-modules=mode,param,wp,cmdlong",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "MAVLINK20": "1"},
+    )
+    lines = []
+    threading.Thread(target=lambda: [lines.append(l.rstrip()) for l in proxy.stdout], daemon=True).start()
+    try:
+        deadline = time.time() + 20
+        while time.time() < deadline and not any("Waiting for heartbeat" in l for l in lines):
+            time.sleep(0.1)
+        bridge = subprocess.run(
+            [rescue_bin(), "bridge", str(scenario),
+             "--vehicle", f"udpout:127.0.0.1:{sitl.ports['udp']}", "--gcs", f"udpout:127.0.0.1:{port}",
+             "--until", "arrived", "--timeout", "60", "--quiet"],
+            capture_output=True, text=True, timeout=90,
+        )
+        assert bridge.returncode == 0, bridge.stdout + bridge.stderr
+        deadline = time.time() + 5
+        while time.time() < deadline and not any("AP: bridge: arrived" in l for l in lines):
+            time.sleep(0.1)
+        shown = [l for l in lines if l.startswith("AP: bridge: ")]
+        log = "\n".join(lines)
+        plan = [l for l in shown if l.startswith("AP: bridge: plan ")]
+        assert plan and name.strip() in plan[0] and len(plan[0]) > 200, log
+        assert any("AP: bridge: mission accepted" in l for l in shown), log
+        assert any("AP: bridge: arrived" in l for l in shown), log
+    finally:
+        proxy.terminate()
+        try:
+            proxy.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proxy.kill()
+        sitl.stop()
