@@ -1,12 +1,14 @@
 //! Plans Table 1 scenes in a loop (for profiling and tuning):
 //! `cargo run --release --example table1_loop -- [COUNT|all] [SEEDS] [REPEATS] [-v]`.
 //!
-//! Prints, per obstacle count, the median planning time over the seeds (each the mean of the
+//! Prints, per obstacle count, the median planning time over the seeds (each the median of the
 //! repeats), the mean number of path points, the escapes used and how many reached the goal.
 //! The settings are `rescue reproduce`'s (D0 0.25 m, Δt 0.5 s, culling radius 1 m); the
 //! environment variables `STEP` and `CULL` override Δt and the radius (`CULL=inf`: exact),
-//! `NOMETRICS` skips the clearance metrics (for profiling the planner alone).
-use rescue_core::baselines::CellSceneSpec;
+//! `NOMETRICS` skips the clearance metrics (for profiling the planner alone). `ASTAR=1` also
+//! times A* on the 1 m and 0.25 m grids (rasterise and search, the median of as many repeats) and
+//! prints the mean E = f1/f2 + g1/g2 (eq 55) over the seeds, as `rescue reproduce` computes it.
+use rescue_core::baselines::{astar_plan, CellSceneSpec, GridParams, Heuristic};
 use rescue_core::flow::{FieldOptions, FlowField};
 use rescue_core::metrics::path_metrics;
 use rescue_core::planner::integrate;
@@ -33,21 +35,27 @@ fn main() {
     for count in counts {
         let (mut times, mut points, mut escapes, mut reached) = (Vec::new(), 0, 0, 0);
         let (mut length, mut min_clear) = (0.0, f64::INFINITY);
-        for seed in 0..seeds {
+        let astar = std::env::var("ASTAR").is_ok();
+        let mut es = [Vec::new(), Vec::new()];
+        for seed in std::env::var("SEED")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .map_or(0..seeds, |s: u64| s..s + 1)
+        {
             let obs = CellSceneSpec::table1(count, seed).draw().unwrap().obstacles;
-            let copies: Vec<_> = (0..reps).map(|_| obs.clone()).collect();
-            let t = std::time::Instant::now();
-            let mut out = (Vec::new(), false, None, 0);
-            for o in copies {
-                let f = FlowField::new(o, goal, &cfg)
-                    .unwrap()
-                    .with_options(FieldOptions {
-                        cull_radius: Some(env("CULL", 1.0)),
-                        ..FieldOptions::default()
-                    });
-                out = integrate(&f, Vec3::zeros());
-            }
-            let ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
+            let (ms, out) = median_ms(reps, || {
+                let o = obs.clone();
+                let cfg = &cfg;
+                move || {
+                    let f = FlowField::new(o, goal, cfg)
+                        .unwrap()
+                        .with_options(FieldOptions {
+                            cull_radius: Some(env("CULL", 1.0)),
+                            ..FieldOptions::default()
+                        });
+                    integrate(&f, Vec3::zeros())
+                }
+            });
             let m = if std::env::var("NOMETRICS").is_ok() {
                 path_metrics(&out.0, &[])
             } else {
@@ -63,6 +71,28 @@ fn main() {
                     m.length,
                     m.min_clearance
                 );
+            }
+            if astar && out.1 {
+                for (e, cell) in es.iter_mut().zip([1.0, 0.25]) {
+                    let params = GridParams {
+                        min: Vec3::zeros(),
+                        max: goal,
+                        cell,
+                        d0: cfg.d0,
+                        three_d: false,
+                    };
+                    let (a_ms, r) = median_ms(reps, || {
+                        || astar_plan(&obs, &Vec3::zeros(), &goal, &params, Heuristic::Octile)
+                    });
+                    let r = r.unwrap().1;
+                    if r.status.found() {
+                        let g1 = path_metrics(&r.path, &[]).length;
+                        e.push(a_ms / ms + g1 / m.length);
+                        if verbose {
+                            println!("    A* {cell} m: {a_ms:.3} ms, length {g1:.2} m");
+                        }
+                    }
+                }
             }
             times.push(ms);
             points += out.0.len();
@@ -81,7 +111,35 @@ fn main() {
             length / seeds as f64,
             min_clear
         );
+        for (e, cell) in es.iter().zip([1.0, 0.25]) {
+            if !e.is_empty() {
+                let mean = e.iter().sum::<f64>() / e.len() as f64;
+                let (lo, hi) = e
+                    .iter()
+                    .fold((f64::INFINITY, 0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+                println!(
+                    "  E against A* {cell} m: mean {mean:.2} [{lo:.2}, {hi:.2}] over {}",
+                    e.len()
+                );
+            }
+        }
     }
+}
+
+/// The median wall time of `reps` calls (each prepared by `setup`, untimed), ms, and the last
+/// call's output.
+fn median_ms<F: FnOnce() -> T, T>(reps: usize, mut setup: impl FnMut() -> F) -> (f64, T) {
+    let mut times = Vec::new();
+    let mut out = None;
+    for _ in 0..reps.max(1) {
+        let call = setup();
+        let t = std::time::Instant::now();
+        let o = call();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        out = Some(o);
+    }
+    times.sort_by(f64::total_cmp);
+    (times[times.len() / 2], out.expect("at least one call"))
 }
 
 fn env(key: &str, default: f64) -> f64 {

@@ -4,7 +4,14 @@
 //! cell (so any two grids of the same cell share their nodes). A node is *blocked* when it lies
 //! within `D0` of an obstacle's waterline (inside it, or at an exact distance `D* < D0`,
 //! [`shortest_distance_2d`]), *free* otherwise; nodes are classified lazily, the first time the
-//! search touches them, so a search costs what it explores, not what the scene holds. Moves are
+//! search touches them, so a search costs what it explores, not what the scene holds. Most nodes
+//! need no exact distance: a convex waterline lies between two polygons (`Hull`), the chords
+//! through points of the curve inside it and the tangents at those points outside, and a node
+//! whose distance to the inner polygon is below `D0`, or whose distance to a tangent is `D0` or
+//! more, is classified by that alone (the same answer as the exact distance); only the few nodes
+//! between the two bounds get [`shortest_distance_2d`]. The node data live in tiles of 8 × 8
+//! nodes allocated when first written (`Tiled`), so a search on a large grid does not pay for the
+//! pages of dense arrays it barely touches. Moves are
 //! 8-connected and a diagonal may not cut a blocked corner. The grid spans every obstacle's
 //! grown bounding box, the start and the goal, with a free margin, so open water round the
 //! whole scene is connected.
@@ -52,16 +59,24 @@ pub(crate) enum Search {
     },
 }
 
-/// The lazily classified grid of one scene.
+/// The lazily classified grid of one scene. Node `(i, j)` (at `origin + cell·(i, j)`) has the
+/// id `i << shift | j`.
 pub(crate) struct GuideGrid {
     cell: f64,
     origin: [f64; 2],
     nx: usize,
     ny: usize,
+    /// Row stride of the node ids, a power of two `2^shift ≥ ny`.
+    shift: u32,
     d0: f64,
-    state: Vec<u8>,
+    state: Tiled<u8>,
     /// Obstacle index and waterline of every obstacle that meets the water plane.
     waterlines: Vec<(usize, Superellipse)>,
+    /// The polygons that bound each waterline, built on first use (shared between waterlines
+    /// of one shape): `hull[w]` is 0 before, else its place in `hulls` plus one.
+    hull: Vec<u32>,
+    /// Every shape's axes and exponents with its hull (`None`: not convex).
+    hulls: Vec<([f64; 4], Option<Hull>)>,
     /// Buckets of `BUCKET` m listing the waterlines whose grown box meets them (CSR).
     buckets: Buckets,
 }
@@ -75,14 +90,15 @@ struct Buckets {
 }
 
 impl Buckets {
-    fn of(&self, x: f64, y: f64) -> &[u32] {
+    /// The places in `items` of the waterlines listed for the bucket holding `(x, y)`.
+    fn range(&self, x: f64, y: f64) -> std::ops::Range<usize> {
         let i = ((x - self.origin[0]) / BUCKET).floor();
         let j = ((y - self.origin[1]) / BUCKET).floor();
         if !(i >= 0.0 && j >= 0.0 && (i as usize) < self.nx && (j as usize) < self.ny) {
-            return &[];
+            return 0..0;
         }
         let b = i as usize * self.ny + j as usize;
-        &self.items[self.start[b] as usize..self.start[b + 1] as usize]
+        self.start[b] as usize..self.start[b + 1] as usize
     }
 }
 
@@ -120,6 +136,7 @@ impl GuideGrid {
         ];
         let nx = ((hi[0] - origin[0]) / cell).ceil() as usize + 4;
         let ny = ((hi[1] - origin[1]) / cell).ceil() as usize + 4;
+        let shift = ny.next_power_of_two().trailing_zeros();
         let buckets = index_waterlines(
             &waterlines,
             d0,
@@ -131,8 +148,11 @@ impl GuideGrid {
             origin,
             nx,
             ny,
+            shift,
             d0,
-            state: vec![UNKNOWN; nx * ny],
+            state: Tiled::new(nx, shift, UNKNOWN),
+            hull: vec![0; waterlines.len()],
+            hulls: Vec::new(),
             waterlines,
             buckets,
         }
@@ -146,43 +166,79 @@ impl GuideGrid {
     }
 
     fn position(&self, n: usize) -> [f64; 2] {
+        let (i, j) = self.ij(n);
         [
-            self.origin[0] + (n / self.ny) as f64 * self.cell,
-            self.origin[1] + (n % self.ny) as f64 * self.cell,
+            self.origin[0] + i as f64 * self.cell,
+            self.origin[1] + j as f64 * self.cell,
         ]
     }
 
     fn node(&self, i: usize, j: usize) -> usize {
-        i * self.ny + j
+        (i << self.shift) | j
+    }
+
+    fn ij(&self, n: usize) -> (usize, usize) {
+        (n >> self.shift, n & ((1 << self.shift) - 1))
     }
 
     /// The obstacle whose grown waterline holds `(x, y)`, if any.
-    fn blocker(&self, x: f64, y: f64) -> Option<usize> {
-        for &w in self.buckets.of(x, y) {
-            let (k, wl) = &self.waterlines[w as usize];
+    fn blocker(&mut self, x: f64, y: f64) -> Option<usize> {
+        for b in self.buckets.range(x, y) {
+            let w = self.buckets.items[b] as usize;
+            let (k, wl) = self.waterlines[w];
             let (dx, dy) = (x - wl.center[0], y - wl.center[1]);
             // Outside the grown bounding box: at least D0 from the waterline.
             if dx.abs() >= wl.axes[0] + self.d0 || dy.abs() >= wl.axes[1] + self.d0 {
                 continue;
             }
-            if wl.value(x, y) < 1.0 || shortest_distance_2d(wl, [x, y], None).distance < self.d0 {
-                return Some(*k);
+            let d0 = self.d0;
+            let near = match self
+                .hull_of(w)
+                .and_then(|h| h.within(dx.abs(), dy.abs(), d0))
+            {
+                Some(near) => near,
+                None => {
+                    wl.value(x, y) < 1.0 || shortest_distance_2d(&wl, [x, y], None).distance < d0
+                }
+            };
+            if near {
+                return Some(k);
             }
         }
         None
     }
 
+    /// The hull of waterline `w` (built on first use, or shared with an earlier waterline of
+    /// the same shape); `None` if it is not convex.
+    fn hull_of(&mut self, w: usize) -> Option<&Hull> {
+        if self.hull[w] == 0 {
+            let wl = &self.waterlines[w].1;
+            let key = [wl.axes[0], wl.axes[1], wl.exponents[0], wl.exponents[1]];
+            let slot = match self.hulls.iter().position(|(k, _)| *k == key) {
+                Some(s) => s,
+                None => {
+                    self.hulls.push((key, Hull::of(wl)));
+                    self.hulls.len() - 1
+                }
+            };
+            self.hull[w] = slot as u32 + 1;
+        }
+        self.hulls[self.hull[w] as usize - 1].1.as_ref()
+    }
+
     /// Whether node `n` is free (classified on first use).
     fn free(&mut self, n: usize) -> bool {
-        if self.state[n] == UNKNOWN {
+        let mut state = self.state.get(n);
+        if state == UNKNOWN {
             let [x, y] = self.position(n);
-            self.state[n] = if self.blocker(x, y).is_some() {
+            state = if self.blocker(x, y).is_some() {
                 BLOCKED
             } else {
                 FREE
             };
+            *self.state.get_mut(n) = state;
         }
-        self.state[n] == FREE
+        state == FREE
     }
 
     /// Where a search from `p` starts: the corners of the cell holding `p` when all four are
@@ -217,7 +273,7 @@ impl GuideGrid {
     /// move's length in cells.
     fn neighbours(&mut self, n: usize, out: &mut Vec<(usize, f64)>) {
         out.clear();
-        let (i, j) = (n / self.ny, n % self.ny);
+        let (i, j) = self.ij(n);
         if i == 0 || j == 0 || i + 1 >= self.nx || j + 1 >= self.ny {
             return;
         }
@@ -265,8 +321,10 @@ impl GuideGrid {
 
     /// Searches a D0-clear path from `from` to `to` on the water plane.
     pub(crate) fn search(&mut self, from: &Vec3, to: &Vec3) -> Search {
-        let nodes = self.nx * self.ny;
-        let mut sides = [Side::new(*to, nodes), Side::new(*from, nodes)];
+        let mut sides = [
+            Side::new(*to, self.nx, self.shift),
+            Side::new(*from, self.nx, self.shift),
+        ];
         for (s, p) in [(0, from), (1, to)] {
             for n in self.seeds(p) {
                 let h = self.heuristic(n, &sides[s].towards);
@@ -282,7 +340,7 @@ impl GuideGrid {
                 if sides[1 - s].reached(n) {
                     return Search::Path(self.join(&sides[0], &sides[1], n, to));
                 }
-                let g = f64::from(sides[s].g[n]);
+                let g = f64::from(sides[s].node.get(n).g);
                 self.neighbours(n, &mut adj);
                 for &(m, len) in &adj {
                     let h = self.heuristic(m, &sides[s].towards);
@@ -327,7 +385,7 @@ impl GuideGrid {
     fn enclosed(&mut self, side: &Side, goal_side: bool) -> Search {
         let mut obstacles = Vec::new();
         for &n in &side.seen {
-            let (i, j) = (n as usize / self.ny, n as usize % self.ny);
+            let (i, j) = self.ij(n as usize);
             for (di, dj) in SQUARE {
                 let (a, b) = (i as i64 + di, j as i64 + dj);
                 if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
@@ -420,51 +478,57 @@ const ROOT: u32 = u32::MAX >> 1;
 /// `link` bit of a closed node.
 const CLOSED: u32 = 1 << 31;
 
-/// One end of the bidirectional search, on dense arrays over the grid (zeroed pages cost
-/// nothing until touched, so a search pays for what it explores).
+/// A search's record of one node.
+#[derive(Clone, Copy, Debug, Default)]
+struct Node {
+    /// Cost from this side's seeds, cells (valid where `link != 0`).
+    g: f32,
+    /// 0 unseen; else the parent node + 1 (or [`ROOT`]), with [`CLOSED`] set once expanded.
+    link: u32,
+}
+
+/// One end of the bidirectional search.
 struct Side {
     towards: Vec3,
     open: BinaryHeap<Entry>,
-    /// Cost from this side's seeds, cells (valid where `link != 0`).
-    g: Vec<f32>,
-    /// 0 unseen; else the parent node + 1 (or [`ROOT`]), with [`CLOSED`] set once expanded.
-    link: Vec<u32>,
+    node: Tiled<Node>,
     /// The nodes seen, in order.
     seen: Vec<u32>,
 }
 
 impl Side {
-    fn new(towards: Vec3, nodes: usize) -> Self {
+    fn new(towards: Vec3, nx: usize, shift: u32) -> Self {
         Self {
             towards,
             open: BinaryHeap::new(),
-            g: vec![0.0; nodes],
-            link: vec![0; nodes],
+            node: Tiled::new(nx, shift, Node::default()),
             seen: Vec::new(),
         }
     }
 
     fn reached(&self, n: usize) -> bool {
-        self.link[n] != 0
+        self.node.get(n).link != 0
     }
 
     fn parent(&self, n: usize) -> Option<usize> {
-        match self.link[n] & !CLOSED {
+        match self.node.get(n).link & !CLOSED {
             ROOT | 0 => None,
             l => Some(l as usize - 1),
         }
     }
 
     fn push(&mut self, n: usize, g: f64, h: f64, parent: Option<usize>) {
-        let link = self.link[n];
-        if link & CLOSED != 0 || (link != 0 && f64::from(self.g[n]) <= g) {
+        let node = self.node.get(n);
+        if node.link & CLOSED != 0 || (node.link != 0 && f64::from(node.g) <= g) {
             return;
         }
-        if link == 0 {
+        if node.link == 0 {
             self.seen.push(n as u32);
         }
-        self.g[n] = g as f32;
-        self.link[n] = parent.map_or(ROOT, |p| p as u32 + 1);
+        *self.node.get_mut(n) = Node {
+            g: g as f32,
+            link: parent.map_or(ROOT, |p| p as u32 + 1),
+        };
         self.open.push(entry(g + WEIGHT * h, n));
     }
 
@@ -473,11 +537,155 @@ impl Side {
         while let Some(std::cmp::Reverse(e)) = self.open.pop() {
             let n = (e & 0xffff_ffff) as usize;
             // Closed already: a stale entry (a node is pushed again when its cost drops).
-            if self.link[n] & CLOSED != 0 {
+            if self.node.get(n).link & CLOSED != 0 {
                 continue;
             }
-            self.link[n] |= CLOSED;
+            self.node.get_mut(n).link |= CLOSED;
             return Some(n);
+        }
+        None
+    }
+}
+
+/// Per-node data of a grid (ids `i << shift | j`) in tiles of 8 × 8 nodes, each allocated when
+/// first written; an unwritten node reads as `blank`.
+struct Tiled<T: Copy> {
+    shift: u32,
+    blank: T,
+    /// Tile `(i >> 3, j >> 3)`'s place in `tiles` plus one (0: not allocated).
+    index: Vec<u32>,
+    tiles: Vec<[T; 64]>,
+}
+
+impl<T: Copy> Tiled<T> {
+    fn new(nx: usize, shift: u32, blank: T) -> Self {
+        let rows = nx.div_ceil(8);
+        let cols = ((1usize << shift) / 8).max(1);
+        Self {
+            shift,
+            blank,
+            index: vec![0; rows * cols],
+            tiles: Vec::new(),
+        }
+    }
+
+    /// The tile's slot in `index` and the node's place in the tile.
+    fn at(&self, n: usize) -> (usize, usize) {
+        let (i, j) = (n >> self.shift, n & ((1 << self.shift) - 1));
+        let cols = ((1usize << self.shift) / 8).max(1);
+        ((i >> 3) * cols + (j >> 3), ((i & 7) << 3) | (j & 7))
+    }
+
+    fn get(&self, n: usize) -> T {
+        let (t, k) = self.at(n);
+        match self.index[t] {
+            0 => self.blank,
+            s => self.tiles[s as usize - 1][k],
+        }
+    }
+
+    fn get_mut(&mut self, n: usize) -> &mut T {
+        let (t, k) = self.at(n);
+        if self.index[t] == 0 {
+            self.tiles.push([self.blank; 64]);
+            self.index[t] = self.tiles.len() as u32;
+        }
+        let s = self.index[t] as usize - 1;
+        &mut self.tiles[s][k]
+    }
+}
+
+/// Points of the curve along a quarter of a waterline.
+const HULL_POINTS: usize = 13;
+
+/// The polygons between which a convex waterline lies, in its first quadrant (a point
+/// `(|x - x0|, |y - y0|)` relative to the centre; the waterline is symmetric about both axes):
+/// points `q_i` of the curve from `(a, 0)` to `(0, b)`, whose chords lie inside it (it is
+/// convex), and its outward unit normals `n_i` there, whose tangents it lies inside.
+#[derive(Clone, Debug)]
+struct Hull {
+    points: [[f64; 2]; HULL_POINTS],
+    normals: [[f64; 2]; HULL_POINTS],
+}
+
+impl Hull {
+    /// The hull of a convex waterline (exponents `d, e ≥ 1/2`); `None` otherwise.
+    fn of(w: &Superellipse) -> Option<Self> {
+        let [a, b] = w.axes;
+        let [d, e] = w.exponents;
+        if !(d >= 0.5 && e >= 0.5 && a > 0.0 && b > 0.0) {
+            return None;
+        }
+        let mut points = [[0.0; 2]; HULL_POINTS];
+        let mut normals = [[0.0; 2]; HULL_POINTS];
+        for i in 0..HULL_POINTS {
+            let u = std::f64::consts::FRAC_PI_2 * i as f64 / (HULL_POINTS - 1) as f64;
+            let (su, cu) = if i == HULL_POINTS - 1 {
+                (1.0, 0.0)
+            } else {
+                u.sin_cos()
+            };
+            // x = a cos^(1/d) u, y = b sin^(1/e) u: |x/a|^(2d) + |y/b|^(2e) = cos² + sin² = 1.
+            let (sx, sy) = (cu.powf(1.0 / d), su.powf(1.0 / e));
+            points[i] = [a * sx, b * sy];
+            // ∇F ∝ (d sx^(2d-1) / a, e sy^(2e-1) / b); at the axis ends the bounding box's
+            // sides (|x| ≤ a, |y| ≤ b) are tangents whatever the exponents.
+            let n = if i == 0 {
+                [1.0, 0.0]
+            } else if i == HULL_POINTS - 1 {
+                [0.0, 1.0]
+            } else {
+                [
+                    d * sx.powf(2.0 * d - 1.0) / a,
+                    e * sy.powf(2.0 * e - 1.0) / b,
+                ]
+            };
+            let len = n[0].hypot(n[1]);
+            if !(len > 0.0 && len.is_finite()) {
+                return None;
+            }
+            normals[i] = [n[0] / len, n[1] / len];
+        }
+        Some(Self { points, normals })
+    }
+
+    /// Whether the point `(x, y)` of the first quadrant (relative to the centre) is within `d0`
+    /// of the waterline (inside included), if the polygons decide it: `Some(false)` when a
+    /// tangent is `d0` or more away, `Some(true)` when the point is inside the chords' polygon
+    /// or nearer than `d0` to a chord, `None` between.
+    fn within(&self, x: f64, y: f64, d0: f64) -> Option<bool> {
+        let (p, n) = (&self.points, &self.normals);
+        // Lower bound: the waterline lies behind each tangent.
+        let mut lower = f64::NEG_INFINITY;
+        for i in 0..HULL_POINTS {
+            lower = lower.max(n[i][0] * (x - p[i][0]) + n[i][1] * (y - p[i][1]));
+        }
+        if lower >= d0 {
+            return Some(false);
+        }
+        // Upper bound: every chord lies inside.
+        let mut inside = true;
+        // The square of the distance to the nearest chord.
+        let mut upper = f64::INFINITY;
+        for i in 0..HULL_POINTS - 1 {
+            let (q, r) = (p[i], p[i + 1]);
+            let (ex, ey) = (r[0] - q[0], r[1] - q[1]);
+            let (wx, wy) = (x - q[0], y - q[1]);
+            // The chord runs counter-clockwise: the outside is on its right.
+            if ey * wx - ex * wy > 0.0 {
+                inside = false;
+            }
+            let len2 = ex * ex + ey * ey;
+            let t = if len2 > 0.0 {
+                ((wx * ex + wy * ey) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (fx, fy) = (wx - t * ex, wy - t * ey);
+            upper = upper.min(fx * fx + fy * fy);
+        }
+        if inside || upper < d0 * d0 {
+            return Some(true);
         }
         None
     }
@@ -486,3 +694,71 @@ impl Side {
 /// Weight of the heuristic (weighted A*: a path at most this much longer than the shortest on
 /// the grid, for far fewer expansions; the search stays exhaustive where there is none).
 const WEIGHT: f64 = 2.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The hull decides a node exactly as the exact distance does, wherever it decides.
+    #[test]
+    fn hull_agrees_with_the_exact_distance() {
+        let shapes = [
+            ([0.52, 0.52], [10.0, 10.0]),
+            ([2.0, 0.6], [10.0, 10.0]),
+            ([1.5, 3.0], [1.0, 1.0]),
+            ([4.0, 1.0], [2.0, 4.0]),
+            ([1.0, 1.0], [0.6, 0.5]),
+            ([6.0, 0.3], [1.0, 8.0]),
+        ];
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        for (axes, exponents) in shapes {
+            let w = Superellipse {
+                center: [3.0, -2.0],
+                axes,
+                exponents,
+            };
+            let hull = Hull::of(&w).expect("convex");
+            let (mut decided, mut total) = (0, 0);
+            for d0 in [0.1, 0.25, 0.5] {
+                for _ in 0..4000 {
+                    let x = rng.gen_range(-(axes[0] + d0)..(axes[0] + d0));
+                    let y = rng.gen_range(-(axes[1] + d0)..(axes[1] + d0));
+                    let (px, py) = (w.center[0] + x, w.center[1] + y);
+                    let exact = w.value(px, py) < 1.0
+                        || shortest_distance_2d(&w, [px, py], None).distance < d0;
+                    total += 1;
+                    if let Some(near) = hull.within(x.abs(), y.abs(), d0) {
+                        decided += 1;
+                        assert_eq!(near, exact, "{w:?} at ({x}, {y}), D0 {d0}");
+                    }
+                }
+            }
+            // The polygons decide nearly every point: the exact distance is the exception.
+            assert!(decided * 10 > total * 9, "{w:?}: {decided} of {total}");
+        }
+        let star = Superellipse {
+            center: [0.0, 0.0],
+            axes: [1.0, 1.0],
+            exponents: [0.4, 0.4],
+        };
+        assert!(Hull::of(&star).is_none(), "not convex: no hull");
+    }
+
+    /// Tiles read blank until written, and keep what was written.
+    #[test]
+    fn tiles_store_per_node() {
+        let mut t = Tiled::new(37, 6, 0u8);
+        for (i, j) in [(0, 0), (36, 63), (8, 9), (7, 7)] {
+            let n = (i << 6) | j;
+            assert_eq!(t.get(n), 0);
+            *t.get_mut(n) = (i + j) as u8;
+        }
+        for (i, j) in [(0, 0), (36, 63), (8, 9), (7, 7)] {
+            assert_eq!(t.get((i << 6) | j), (i + j) as u8);
+        }
+        assert_eq!(t.get((8 << 6) | 8), 0);
+        assert_eq!(t.tiles.len(), 3, "(7, 7) shares (0, 0)'s tile");
+    }
+}
