@@ -496,6 +496,27 @@ impl FlowField {
         (clearance_bound, far_bound)
     }
 
+    /// A lower bound on the distance from the sample's point to every obstacle without an exact
+    /// distance among its contributions, looking `r` (m) round it through the index (each
+    /// obstacle's bounding-circle gap; `r` for those not found), or the sample's own
+    /// [`FlowSample::far_bound`] where that is larger. The culling radius bounds the sample's
+    /// own figure; this one lets a step through open water be as long as its other bounds allow.
+    pub fn far_bound_within(&self, sample: &FlowSample, r: f64, near: &mut Vec<usize>) -> f64 {
+        let p = &sample.point;
+        self.obstacles_near(p, r, near);
+        let mut far = r;
+        for &k in near.iter() {
+            let exact = sample
+                .contributions
+                .iter()
+                .any(|c| c.index == k && c.distance.is_some());
+            if !exact {
+                far = far.min((self.project(self.obstacles[k].center) - p).norm() - self.bounds[k]);
+            }
+        }
+        far.max(sample.far_bound)
+    }
+
     /// Obstacle `k`'s waterline (its cross-section at `z = 0`), if it meets the water plane.
     pub fn waterline(&self, k: usize) -> Option<&Superellipse> {
         self.waterlines.get(k).and_then(Option::as_ref)
@@ -522,14 +543,16 @@ impl FlowField {
     /// flow's normal component vanishes on the band, so the bound does not shrink to nothing
     /// there). A non-convex obstacle (the cones in 3-D) bounds any step from outside its band by
     /// `D - 0.9981 D0` (the distance is 1-Lipschitz), from inside it a step towards it by half
-    /// its distance; those without an exact distance by half their distance bound, whatever the
-    /// direction.
+    /// its distance; those without an exact distance ([`FlowSample::far_bound`]) by the same
+    /// Lipschitz bound `far - 0.9981 D0` where that is more than half of `far`, else by half of
+    /// it, whatever the direction.
     pub fn safe_step(&self, sample: &FlowSample, dir: &Vec3) -> f64 {
         // The planner keeps D0 in both readings (the paper field's streamlines keep
         // h = D*/D0 ≥ 1; the IFDS field's h = F knows no D0, the planner's band guard slides it
         // along the band): a step from outside a safety boundary also stops at it.
         let band = self.cfg.d0;
-        let mut len = 0.5 * sample.far_bound.max(0.0);
+        let far = sample.far_bound.max(0.0);
+        let mut len = (0.5 * far).max(far - band + BAND_SLACK * band);
         for c in &sample.contributions {
             let Some(d) = c.distance else { continue };
             let closing = -c.away.dot(dir);

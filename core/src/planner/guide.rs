@@ -39,9 +39,6 @@ pub const COARSE_CELL: f64 = 0.25;
 /// Most nodes along one side of the guide's grid (a larger scene gets a coarser cell).
 const MAX_SIDE: usize = 4096;
 
-/// Side of a bucket of the obstacle index, m.
-const BUCKET: f64 = 2.0;
-
 const UNKNOWN: u8 = 0;
 const FREE: u8 = 1;
 const BLOCKED: u8 = 2;
@@ -60,8 +57,10 @@ pub(crate) enum Search {
 }
 
 /// The lazily classified grid of one scene. Node `(i, j)` (at `origin + cell·(i, j)`) has the
-/// id `i << shift | j`.
-pub(crate) struct GuideGrid {
+/// id `i << shift | j`. The obstacles near a node come from the field's own index
+/// ([`FlowField::obstacles_near`]).
+pub(crate) struct GuideGrid<'a> {
+    field: &'a FlowField,
     cell: f64,
     origin: [f64; 2],
     nx: usize,
@@ -70,46 +69,21 @@ pub(crate) struct GuideGrid {
     shift: u32,
     d0: f64,
     state: Tiled<u8>,
-    /// Obstacle index and waterline of every obstacle that meets the water plane.
-    waterlines: Vec<(usize, Superellipse)>,
-    /// The polygons that bound each waterline, built on first use (shared between waterlines
-    /// of one shape): `hull[w]` is 0 before, else its place in `hulls` plus one.
+    /// The polygons that bound each obstacle's waterline, built on first use (shared between
+    /// waterlines of one shape): `hull[k]` is 0 before, else its place in `hulls` plus one.
     hull: Vec<u32>,
     /// Every shape's axes and exponents with its hull (`None`: not convex).
     hulls: Vec<([f64; 4], Option<Hull>)>,
-    /// Buckets of `BUCKET` m listing the waterlines whose grown box meets them (CSR).
-    buckets: Buckets,
+    /// Scratch for the index's answers.
+    near: Vec<usize>,
 }
 
-struct Buckets {
-    origin: [f64; 2],
-    nx: usize,
-    ny: usize,
-    start: Vec<u32>,
-    items: Vec<u32>,
-}
-
-impl Buckets {
-    /// The places in `items` of the waterlines listed for the bucket holding `(x, y)`.
-    fn range(&self, x: f64, y: f64) -> std::ops::Range<usize> {
-        let i = ((x - self.origin[0]) / BUCKET).floor();
-        let j = ((y - self.origin[1]) / BUCKET).floor();
-        if !(i >= 0.0 && j >= 0.0 && (i as usize) < self.nx && (j as usize) < self.ny) {
-            return 0..0;
-        }
-        let b = i as usize * self.ny + j as usize;
-        self.start[b] as usize..self.start[b + 1] as usize
-    }
-}
-
-impl GuideGrid {
+impl<'a> GuideGrid<'a> {
     /// The grid of `field`'s waterlines with nodes `cell` apart (m), covering every obstacle and
     /// the points `include`.
-    pub(crate) fn new(field: &FlowField, cell: f64, include: &[Vec3]) -> Self {
+    pub(crate) fn new(field: &'a FlowField, cell: f64, include: &[Vec3]) -> Self {
         let d0 = field.config().d0;
-        let waterlines: Vec<(usize, Superellipse)> = (0..field.obstacles().len())
-            .filter_map(|k| field.waterline(k).map(|w| (k, *w)))
-            .collect();
+        let n = field.obstacles().len();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         let mut widen = |a: [f64; 2], b: [f64; 2]| {
             for i in 0..2 {
@@ -117,7 +91,7 @@ impl GuideGrid {
                 hi[i] = hi[i].max(b[i]);
             }
         };
-        for (_, w) in &waterlines {
+        for w in (0..n).filter_map(|k| field.waterline(k)) {
             let r = [w.axes[0] + d0, w.axes[1] + d0];
             widen(
                 [w.center[0] - r[0], w.center[1] - r[1]],
@@ -137,13 +111,8 @@ impl GuideGrid {
         let nx = ((hi[0] - origin[0]) / cell).ceil() as usize + 4;
         let ny = ((hi[1] - origin[1]) / cell).ceil() as usize + 4;
         let shift = ny.next_power_of_two().trailing_zeros();
-        let buckets = index_waterlines(
-            &waterlines,
-            d0,
-            origin,
-            [nx as f64 * cell, ny as f64 * cell],
-        );
         Self {
+            field,
             cell,
             origin,
             nx,
@@ -151,10 +120,9 @@ impl GuideGrid {
             shift,
             d0,
             state: Tiled::new(nx, shift, UNKNOWN),
-            hull: vec![0; waterlines.len()],
+            hull: vec![0; n],
             hulls: Vec::new(),
-            waterlines,
-            buckets,
+            near: Vec::new(),
         }
     }
 
@@ -183,36 +151,38 @@ impl GuideGrid {
 
     /// The obstacle whose grown waterline holds `(x, y)`, if any.
     fn blocker(&mut self, x: f64, y: f64) -> Option<usize> {
-        for b in self.buckets.range(x, y) {
-            let w = self.buckets.items[b] as usize;
-            let (k, wl) = self.waterlines[w];
+        let mut near = std::mem::take(&mut self.near);
+        let field = self.field;
+        field.obstacles_near(&Vec3::new(x, y, 0.0), self.d0, &mut near);
+        let d0 = self.d0;
+        let found = near.iter().copied().find(|&k| {
+            let Some(wl) = field.waterline(k) else {
+                return false;
+            };
             let (dx, dy) = (x - wl.center[0], y - wl.center[1]);
             // Outside the grown bounding box: at least D0 from the waterline.
-            if dx.abs() >= wl.axes[0] + self.d0 || dy.abs() >= wl.axes[1] + self.d0 {
-                continue;
+            if dx.abs() >= wl.axes[0] + d0 || dy.abs() >= wl.axes[1] + d0 {
+                return false;
             }
-            let d0 = self.d0;
-            let near = match self
-                .hull_of(w)
+            match self
+                .hull_of(k)
                 .and_then(|h| h.within(dx.abs(), dy.abs(), d0))
             {
                 Some(near) => near,
                 None => {
-                    wl.value(x, y) < 1.0 || shortest_distance_2d(&wl, [x, y], None).distance < d0
+                    wl.value(x, y) < 1.0 || shortest_distance_2d(wl, [x, y], None).distance < d0
                 }
-            };
-            if near {
-                return Some(k);
             }
-        }
-        None
+        });
+        self.near = near;
+        found
     }
 
-    /// The hull of waterline `w` (built on first use, or shared with an earlier waterline of
-    /// the same shape); `None` if it is not convex.
-    fn hull_of(&mut self, w: usize) -> Option<&Hull> {
-        if self.hull[w] == 0 {
-            let wl = &self.waterlines[w].1;
+    /// The hull of obstacle `k`'s waterline (built on first use, or shared with an earlier
+    /// waterline of the same shape); `None` if it is not convex.
+    fn hull_of(&mut self, k: usize) -> Option<&Hull> {
+        if self.hull[k] == 0 {
+            let wl = self.field.waterline(k)?;
             let key = [wl.axes[0], wl.axes[1], wl.exponents[0], wl.exponents[1]];
             let slot = match self.hulls.iter().position(|(k, _)| *k == key) {
                 Some(s) => s,
@@ -221,9 +191,9 @@ impl GuideGrid {
                     self.hulls.len() - 1
                 }
             };
-            self.hull[w] = slot as u32 + 1;
+            self.hull[k] = slot as u32 + 1;
         }
-        self.hulls[self.hull[w] as usize - 1].1.as_ref()
+        self.hulls[self.hull[k] as usize - 1].1.as_ref()
     }
 
     /// Whether node `n` is free (classified on first use).
@@ -350,6 +320,54 @@ impl GuideGrid {
         }
     }
 
+    /// A local escape: a search from `from` towards `to` (the same weighted A*, one side) that
+    /// stops at the first node nearer to `to` than `within` (m), giving the path to it; `None`
+    /// when it expands `budget` nodes or runs out of water first (the global [`Self::search`]
+    /// then decides).
+    pub(crate) fn escape(
+        &mut self,
+        from: &Vec3,
+        to: &Vec3,
+        within: f64,
+        budget: usize,
+    ) -> Option<Vec<Vec3>> {
+        let mut side = Side::new(*to, self.nx, self.shift);
+        for n in self.seeds(from) {
+            let h = self.heuristic(n, to);
+            side.push(n, 0.0, h, None);
+        }
+        let mut adj = Vec::with_capacity(8);
+        let near = (within / self.cell).powi(2);
+        for _ in 0..budget {
+            let n = side.pop()?;
+            let q = self.position(n);
+            let (dx, dy) = ((q[0] - to.x) / self.cell, (q[1] - to.y) / self.cell);
+            if dx * dx + dy * dy < near {
+                let mut nodes = vec![n];
+                while let Some(m) = side.parent(*nodes.last().expect("non-empty")) {
+                    nodes.push(m);
+                }
+                nodes.reverse();
+                return Some(
+                    nodes
+                        .into_iter()
+                        .map(|n| {
+                            let [x, y] = self.position(n);
+                            Vec3::new(x, y, 0.0)
+                        })
+                        .collect(),
+                );
+            }
+            let g = f64::from(side.node.get(n).g);
+            self.neighbours(n, &mut adj);
+            for &(m, len) in &adj {
+                let h = self.heuristic(m, to);
+                side.push(m, g + len, h, Some(n));
+            }
+        }
+        None
+    }
+
     /// Octile distance in cells from node `n` to `p`.
     fn heuristic(&self, n: usize, p: &Vec3) -> f64 {
         let q = self.position(n);
@@ -424,45 +442,6 @@ const SQUARE: [(i64, i64); 9] = [
 
 fn at(di: i64, dj: i64) -> usize {
     ((di + 1) * 3 + dj + 1) as usize
-}
-
-/// The waterlines listed per bucket of their grown bounding box.
-fn index_waterlines(
-    waterlines: &[(usize, Superellipse)],
-    d0: f64,
-    origin: [f64; 2],
-    extent: [f64; 2],
-) -> Buckets {
-    let nx = (extent[0] / BUCKET).ceil() as usize + 1;
-    let ny = (extent[1] / BUCKET).ceil() as usize + 1;
-    let range = |w: &Superellipse, a: usize, n: usize| {
-        let r = w.axes[a] + d0;
-        let lo = ((w.center[a] - r - origin[a]) / BUCKET).floor().max(0.0) as usize;
-        let hi = (((w.center[a] + r - origin[a]) / BUCKET).floor().max(0.0) as usize).min(n - 1);
-        lo..=hi
-    };
-    let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
-    for (w, (_, wl)) in waterlines.iter().enumerate() {
-        for i in range(wl, 0, nx) {
-            for j in range(wl, 1, ny) {
-                lists[i * ny + j].push(w as u32);
-            }
-        }
-    }
-    let mut start = Vec::with_capacity(nx * ny + 1);
-    let mut items = Vec::new();
-    start.push(0);
-    for l in lists {
-        items.extend(l);
-        start.push(items.len() as u32);
-    }
-    Buckets {
-        origin,
-        nx,
-        ny,
-        start,
-        items,
-    }
 }
 
 /// A heap entry: the key `f` (as the bits of a non-negative `f32`, which order as integers) in
@@ -598,6 +577,9 @@ impl<T: Copy> Tiled<T> {
 /// Points of the curve along a quarter of a waterline.
 const HULL_POINTS: usize = 13;
 
+/// The points of the hull whose rectangles the quick test tries.
+const QUICK: [usize; 3] = [HULL_POINTS / 2, 2, HULL_POINTS - 3];
+
 /// The polygons between which a convex waterline lies, in its first quadrant (a point
 /// `(|x - x0|, |y - y0|)` relative to the centre; the waterline is symmetric about both axes):
 /// points `q_i` of the curve from `(a, 0)` to `(0, b)`, whose chords lie inside it (it is
@@ -655,13 +637,24 @@ impl Hull {
     /// or nearer than `d0` to a chord, `None` between.
     fn within(&self, x: f64, y: f64, d0: f64) -> Option<bool> {
         let (p, n) = (&self.points, &self.normals);
-        // Lower bound: the waterline lies behind each tangent.
-        let mut lower = f64::NEG_INFINITY;
-        for i in 0..HULL_POINTS {
-            lower = lower.max(n[i][0] * (x - p[i][0]) + n[i][1] * (y - p[i][1]));
+        // Quick tests first: within D0 of a rectangle `[0, x_i] × [0, y_i]` under a point of
+        // the curve (inside the waterline: it is convex and symmetric), or beyond the tangent
+        // at the scaled diagonal.
+        for &i in &QUICK {
+            let (ex, ey) = ((x - p[i][0]).max(0.0), (y - p[i][1]).max(0.0));
+            if ex * ex + ey * ey < d0 * d0 {
+                return Some(true);
+            }
         }
-        if lower >= d0 {
+        let m = HULL_POINTS / 2;
+        if n[m][0] * (x - p[m][0]) + n[m][1] * (y - p[m][1]) >= d0 {
             return Some(false);
+        }
+        // Lower bound: the waterline lies behind each tangent.
+        for i in 0..HULL_POINTS {
+            if n[i][0] * (x - p[i][0]) + n[i][1] * (y - p[i][1]) >= d0 {
+                return Some(false);
+            }
         }
         // Upper bound: every chord lies inside.
         let mut inside = true;

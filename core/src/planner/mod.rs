@@ -32,6 +32,15 @@
 //! there: a pier followed the wrong way, a notch between two boxes). The grid is complete up to
 //! its cell: a gap it misses is narrower than `2 D0 + √2 · 0.1 m`.
 //!
+//! **Local escape first.** Most catches are a pocket the flow ran into, not a maze: before the
+//! global search the guide tries (up to [`MAX_LOCAL`] times a plan) a one-sided search on the
+//! coarse grid from where the streamline is, which stops at the first node `LOCAL_GAIN` nearer
+//! the goal than the streamline has ever come, within `LOCAL_BUDGET` expansions. Its path is
+//! followed like the global one; at its end the flow heads for the goal again. It costs the
+//! pocket, not the way to the goal. It changes nothing about completeness: when it finds no such
+//! node (budget spent, region exhausted), when its limit is used up, or when the streamline is
+//! caught again after the limit, the global search decides, as before.
+//!
 //! **Honest failure.** When the search runs out of water on one side, the start or the goal is
 //! enclosed: the plan stops there with `unreachable: the goal is enclosed by obstacles ...`,
 //! naming the obstacles that block the rim of the enclosed region ([`Stall::enclosing`]). One
@@ -129,6 +138,15 @@ pub const CLEARANCE_GAIN: f64 = 2.0;
 /// Most guide calls in one plan (a streamline that cannot follow its guide gives up).
 const MAX_GUIDES: usize = 12;
 
+/// Most local escapes in one plan (then only the global search guides).
+pub const MAX_LOCAL: usize = 4;
+
+/// A local escape ends this much nearer the goal than the streamline has come, m.
+const LOCAL_GAIN: f64 = 3.0;
+
+/// Most nodes a local escape expands before the global search takes over.
+const LOCAL_BUDGET: usize = 400;
+
 /// Steps without getting closer to the target after which the streamline counts as creeping.
 const CREEP_STEPS: usize = 60;
 
@@ -149,10 +167,14 @@ struct Streamline<'a> {
     /// The sub-goals being followed, if the guide was called.
     guide: Option<Follow>,
     /// The guide's coarse and fine grids (each built on first use, reused by later calls).
-    grids: [Option<GuideGrid>; 2],
+    grids: [Option<GuideGrid<'a>>; 2],
     escapes: usize,
     /// Whether only the fine grid guides (after a coarse path could not be followed).
     fine_only: bool,
+    /// Local escapes tried.
+    locals: usize,
+    /// The nearest the streamline has come to the goal, m.
+    best_goal: f64,
     near: Vec<usize>,
 }
 
@@ -171,6 +193,8 @@ impl<'a> Streamline<'a> {
             grids: [None, None],
             escapes: 0,
             fine_only: false,
+            locals: 0,
+            best_goal: (field.goal() - start).norm(),
             near: Vec::new(),
         }
     }
@@ -213,22 +237,30 @@ impl<'a> Streamline<'a> {
 
     /// The point the flow heads for: the goal, or the guide's current sub-goal.
     fn target(&mut self) -> Vec3 {
-        match &mut self.guide {
-            Some(f) => {
-                let grid = f.grid.and_then(|g| self.grids[g].as_mut());
-                if f.advance(&self.p, grid, self.field.config().d0) {
-                    self.progress.reset();
-                }
-                f.path[f.index]
+        if let Some(f) = &mut self.guide {
+            let grid = f.grid.and_then(|g| self.grids[g].as_mut());
+            if f.advance(&self.p, grid, self.field.config().d0) {
+                self.progress.reset();
             }
-            None => self.goal,
+            let last = f.path.len() - 1;
+            if !(f.local && f.index == last && (f.path[last] - self.p).norm() < 0.5) {
+                return f.path[f.index];
+            }
+            // At the end of a local escape: on to the goal.
+            self.guide = None;
+            self.progress.reset();
         }
+        self.goal
     }
 
     /// Shortens a step of `len` along `dir` to what [`FlowField::safe_step`] certifies, and
     /// halves it while its end would lie inside an obstacle (F < 1).
     fn certify(&mut self, dir: &Vec3, len: f64) -> f64 {
         let field = self.field;
+        // The culled obstacles bound the step by the culling radius: look as far as the step
+        // wants to go (beyond the band) for a better bound.
+        let far = field.far_bound_within(&self.sample, len + field.config().d0, &mut self.near);
+        self.sample.far_bound = far;
         let mut len = len.min(field.safe_step(&self.sample, dir));
         let near = &mut self.near;
         let mut inside = |x: &Vec3| {
@@ -251,6 +283,7 @@ impl<'a> Streamline<'a> {
     /// Moves `len` along `dir` and records the point.
     fn advance(&mut self, dir: Vec3, len: f64) {
         self.p = self.field.project(self.p + dir * len);
+        self.best_goal = self.best_goal.min((self.goal - self.p).norm());
         self.step.taken(dir, len);
         self.points.push(self.p);
     }
@@ -269,8 +302,31 @@ impl<'a> Streamline<'a> {
         let flat = Vec3::new(self.p.x, self.p.y, 0.0);
         // A streamline caught while following a coarse path (whose moves can graze a band
         // between free nodes) is guided on the fine grid from then on.
-        if self.guide.as_ref().is_some_and(|f| f.grid == Some(0)) {
+        if self
+            .guide
+            .as_ref()
+            .is_some_and(|f| f.grid == Some(0) && !f.local)
+        {
             self.fine_only = true;
+        }
+        if !self.fine_only && self.locals < MAX_LOCAL {
+            // First a local escape on the coarse grid: out of the pocket to a node LOCAL_GAIN
+            // nearer the goal than the streamline has been.
+            self.locals += 1;
+            if !self.grids[0].as_ref().is_some_and(|g| g.covers(&flat)) {
+                self.grids[0] = Some(GuideGrid::new(self.field, COARSE_CELL, &[flat, self.goal]));
+            }
+            let grid = self.grids[0].as_mut().expect("built above");
+            let within = self.best_goal - LOCAL_GAIN;
+            if within > 0.0 {
+                if let Some(path) = grid.escape(&flat, &self.goal, within, LOCAL_BUDGET) {
+                    self.guide = Some(Follow {
+                        local: true,
+                        ..Follow::along(path, Some(0))
+                    });
+                    return Ok(());
+                }
+            }
         }
         let mut enclosed = None;
         let first = usize::from(self.fine_only);
@@ -346,6 +402,10 @@ fn over_the_top(field: &FlowField, p: &Vec3) -> Vec<Vec3> {
     vec![Vec3::new(p.x, p.y, top), Vec3::new(g.x, g.y, top), g]
 }
 
+/// A guide's sub-goal nearer than this (m) is moved on along the path while the nodes ahead
+/// are in sight.
+const LOOK_AHEAD: f64 = 2.0;
+
 /// Sub-goals being followed.
 struct Follow {
     path: Vec<Vec3>,
@@ -354,6 +414,9 @@ struct Follow {
     /// The guide grid (0 coarse, 1 fine) whose path this is (sub-goals advance by sight), or
     /// `None` for a few waypoints (they advance when near).
     grid: Option<usize>,
+    /// A local escape's path (it ends short of the goal: from its end the flow heads for the
+    /// goal again).
+    local: bool,
 }
 
 impl Follow {
@@ -362,12 +425,15 @@ impl Follow {
             path,
             index: 0,
             grid,
+            local: false,
         }
     }
 
-    /// Moves the sub-goal on: past every node within reach of `p`, then (grid paths) ahead
-    /// while the next nodes are in sight. Returns whether it moved.
-    fn advance(&mut self, p: &Vec3, grid: Option<&mut GuideGrid>, d0: f64) -> bool {
+    /// Moves the sub-goal on: past every node within reach of `p`, then (grid paths), once the
+    /// sub-goal is nearer than [`LOOK_AHEAD`], ahead while the next nodes are in sight (a
+    /// sub-goal farther away is headed for as it is: no sight lines are drawn every step).
+    /// Returns whether it moved.
+    fn advance(&mut self, p: &Vec3, grid: Option<&mut GuideGrid<'_>>, d0: f64) -> bool {
         let before = self.index;
         let last = self.path.len() - 1;
         let reach = if self.grid.is_some() {
@@ -378,7 +444,7 @@ impl Follow {
         while self.index < last && (self.path[self.index] - p).norm() < reach {
             self.index += 1;
         }
-        if let Some(g) = grid {
+        if let Some(g) = grid.filter(|_| (self.path[self.index] - p).norm() < LOOK_AHEAD) {
             // Look ahead in strides of eight nodes, a few strides a step, up to 12 m away.
             let stride = 8;
             for _ in 0..4 {
