@@ -519,7 +519,9 @@ impl Session {
         let current = self
             .view
             .mission_current
-            .map(|c| c.saturating_sub(offset) + 1)
+            // a vehicle may report any seq (65535 overflowed here: found by the bridge_session
+            // fuzz target)
+            .map(|c| c.saturating_sub(offset).saturating_add(1))
             .unwrap_or(0)
             .min(total);
         Progress {
@@ -747,6 +749,12 @@ impl Session {
     }
 
     fn start_upload(&mut self, now: Duration) -> Vec<MavMessage> {
+        if self.operator.is_some() {
+            // the operator took control before the upload began (found by the bridge_session
+            // fuzz target): it starts on hand-back
+            self.stage = Stage::Operator;
+            return Vec::new();
+        }
         let (sys, comp) = self.target();
         let items = mission_items(
             self.plan.home.clone(),
@@ -1225,7 +1233,13 @@ impl Session {
                     LINK_TIMEOUT.as_secs_f64()
                 ),
             );
-            let out = self.stop_messages(now);
+            // not over the operator's head (found by the bridge_session fuzz target: the link
+            // was lost in a readiness stage after the operator took control)
+            let out = if self.operator.is_some() {
+                Vec::new()
+            } else {
+                self.stop_messages(now)
+            };
             self.upload_cut = matches!(self.stage, Stage::Upload(..));
             self.stage = Stage::Lost;
             return out;
@@ -2144,5 +2158,54 @@ mod tests {
             );
         }
         assert!(s.operator_in_control() && !s.finished());
+    }
+
+    /// Regression (bridge_session fuzz target): MISSION_CURRENT seq 65535 overflowed the
+    /// progress line's waypoint number.
+    #[test]
+    fn progress_survives_any_mission_current_seq() {
+        let mut s = mission_session(Until::Arrived, [30.0, 0.0]);
+        let mut hb = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_PX4);
+        hb.mission_len = Some(3);
+        let t = Duration::from_secs(1);
+        s.on_message(t, &FakeVehicle::hdr(), &hb.heartbeat());
+        let cur = MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq: u16::MAX,
+            total: 3,
+            ..Default::default()
+        });
+        s.on_message(t, &FakeVehicle::hdr(), &cur);
+        assert_eq!(
+            s.progress(t).waypoint.0,
+            3,
+            "clamped to the plan's waypoints"
+        );
+    }
+
+    /// Regression (bridge_session fuzz target): the operator took control before the upload
+    /// began, and the bridge still uploaded its mission once the vehicle was ready.
+    #[test]
+    fn no_upload_starts_while_the_operator_has_control() {
+        let goal = [30.0, 0.0];
+        let mut s = mission_session(Until::Arrived, goal);
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        let hold = operator_command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, mode::HOLD as f32);
+        let mut took = false;
+        run_from(&mut s, &mut v, goal, 0, 20, |t, s, _| {
+            if !took && s.vehicle().identity.is_some() {
+                took = true;
+                return s.on_operator(t, &hold);
+            }
+            Vec::new()
+        });
+        assert!(took && s.operator_in_control());
+        assert_eq!(v.mission_len, None, "uploaded over the operator's head");
+        let start = operator_command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0);
+        let out = s.on_operator(Duration::from_secs(20), &start);
+        assert!(
+            out.iter()
+                .any(|m| matches!(m, MavMessage::MISSION_COUNT(_))),
+            "handed back: the upload starts: {out:?}"
+        );
     }
 }
