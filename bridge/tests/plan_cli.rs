@@ -158,4 +158,12 @@ fn an_unreachable_goal_exits_1_with_the_stall() {
     assert_eq!(json["reached"], false);
     assert!(json["stall"]["reason"].as_str().unwrap().len() > 3);
     assert_eq!(json["stall"]["at"].as_array().unwrap().len(), 3);
+    // The ring encloses the goal: all 24 spheres are named, by index.
+    let enclosing: Vec<u64> = json["stall"]["enclosing"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_u64().unwrap())
+        .collect();
+    assert_eq!(enclosing, (0..24).collect::<Vec<u64>>());
 }

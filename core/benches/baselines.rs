@@ -21,7 +21,7 @@ use rescue_core::Vec3;
 /// D0 of the Table 1 scenes (the `rescue reproduce` default).
 const D0: f64 = 0.25;
 /// Our step Δt in the Table 1 scenes, s (the `rescue reproduce` default).
-const STEP: f64 = 0.5;
+const STEP: f64 = 1.0;
 /// Our culling radius in the Table 1 scenes, m (the `rescue reproduce` default).
 const CULL: f64 = 1.0;
 

@@ -3,7 +3,7 @@
 //!
 //! Prints, per obstacle count, the median planning time over the seeds (each the median of the
 //! repeats), the mean number of path points, the escapes used and how many reached the goal.
-//! The settings are `rescue reproduce`'s (D0 0.25 m, Δt 0.5 s, culling radius 1 m); the
+//! The settings are `rescue reproduce`'s (D0 0.25 m, Δt 1 s, culling radius 1 m); the
 //! environment variables `STEP` and `CULL` override Δt and the radius (`CULL=inf`: exact),
 //! `NOMETRICS` skips the clearance metrics (for profiling the planner alone). `ASTAR=1` also
 //! times A* on the 1 m and 0.25 m grids (rasterise and search, the median of as many repeats) and
@@ -27,7 +27,7 @@ fn main() {
     let cfg = PlannerConfig {
         mode: Mode::Surface,
         d0: 0.25,
-        step: env("STEP", 0.5),
+        step: env("STEP", 1.0),
         max_steps: 20_000,
         ..PlannerConfig::default()
     };

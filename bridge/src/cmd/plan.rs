@@ -69,6 +69,9 @@ fn parse_field(s: &str) -> Result<FieldKind, String> {
 struct StallJson {
     at: [f64; 3],
     reason: String,
+    /// The obstacles (indices into the scenario's list) enclosing the start or the goal when
+    /// no D0-clear path exists; empty otherwise.
+    enclosing: Vec<usize>,
 }
 
 /// `path.json`.
@@ -129,6 +132,7 @@ pub fn write_plan(out: &OutputDir, s: &Scenario, p: &Plan) -> Result<(), String>
         stall: p.stall.as_ref().map(|st| StallJson {
             at: arr(&st.at),
             reason: st.reason.clone(),
+            enclosing: st.enclosing.clone(),
         }),
         steps: p.metrics.steps,
         length: p.metrics.length,

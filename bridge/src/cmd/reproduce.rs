@@ -30,8 +30,9 @@ pub struct Args {
     /// Minimum permitted distance D0 in the Table 1 scenes (both planners), m.
     #[arg(long, default_value_t = 0.25)]
     pub d0: f64,
-    /// Our planner's integration step Δt in the Table 1 scenes, s.
-    #[arg(long, default_value_t = 0.5)]
+    /// Our planner's integration step Δt in the Table 1 scenes, s (the shortest step, `C Δt`;
+    /// longer ones follow the clearance). 1 s: 1 m, the obstacle cell.
+    #[arg(long, default_value_t = 1.0)]
     pub step: f64,
     /// Our planner's culling radius in the Table 1 scenes, m (0: exact, no culling). 1 m (4·D0)
     /// gives the same paths as 2 m and as no culling on the Table 1 scenes, at half the cost.
