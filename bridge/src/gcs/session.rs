@@ -98,10 +98,9 @@ pub enum ThrusterOutput {
 pub struct ThrustCommand {
     /// Each thruster's thrust as a fraction of its limit, in [-1, 1].
     pub thrusters: Vec<f64>,
-    /// Surge force as a fraction of the largest the thrusters can give, in [-1, 1] (throttle).
+    /// Throttle in [-1, 1]: with `yaw`, the skid-steer mix that gives `thrusters` best.
     pub surge: f64,
-    /// Yaw moment as a fraction of the largest the thrusters can give, in [-1, 1] (steering,
-    /// positive turns to starboard).
+    /// Steering in [-1, 1] (positive turns to starboard): the differential part of that mix.
     pub yaw: f64,
 }
 

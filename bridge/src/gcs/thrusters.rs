@@ -5,8 +5,8 @@
 //! time, the desired force `T_d` from the flow (eq 43), its allocation to the thrusters (eq 14)
 //! and the constant-thrust fitting onto the level grid (eqs 15-40). The fitted thrusts go out as
 //! fractions of each thruster's limit (SET_ACTUATOR_CONTROL_TARGET) or, for an ArduPilot
-//! autopilot, as throttle (surge force `X` over its largest value) and steering (yaw moment `N`
-//! over its largest value) on RC_CHANNELS_OVERRIDE.
+//! autopilot, as throttle and steering on RC_CHANNELS_OVERRIDE, fitted so that the autopilot's
+//! skid-steer mix gives the same thruster levels ([`CoreController`]'s `throttle_steering`).
 
 use rescue_core::scenario::Scenario;
 use rescue_core::sim::{ControlMode, SimConfig, SimInputs, Simulation};
@@ -22,10 +22,6 @@ pub struct CoreController {
     vessel: VesselParams,
     last_time: Option<f64>,
     last: ThrustCommand,
-    /// Largest surge force the thrusters can give, N.
-    max_surge: f64,
-    /// Largest yaw moment the thrusters can give, N·m.
-    max_yaw: f64,
     /// Thrust commands computed.
     pub decisions: u64,
     /// The scenario's speed C, m/s: the throttle is never asked for at or above it.
@@ -43,23 +39,7 @@ impl CoreController {
         let mut cfg = SimConfig::new(scenario, vessel.clone()).map_err(|e| e.to_string())?;
         cfg.control = ControlMode::ControllerOnly;
         let sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
-        let th = &vessel.thrusters.thrusters;
-        let max_surge: f64 = th
-            .iter()
-            .map(|t| {
-                let c = t.column()[0];
-                if c >= 0.0 {
-                    c * t.max_forward
-                } else {
-                    -c * t.max_reverse
-                }
-            })
-            .sum();
-        let max_yaw: f64 = th
-            .iter()
-            .map(|t| t.column()[2].abs() * t.max_forward.max(t.max_reverse))
-            .sum();
-        let n = th.len();
+        let n = vessel.thrusters.thrusters.len();
         Ok(Self {
             fresh: sim.clone(),
             sim,
@@ -70,8 +50,6 @@ impl CoreController {
                 surge: 0.0,
                 yaw: 0.0,
             },
-            max_surge: max_surge.max(1e-9),
-            max_yaw: max_yaw.max(1e-9),
             decisions: 0,
             max_speed,
         })
@@ -79,7 +57,7 @@ impl CoreController {
 
     fn to_command(&self, thrust: &[f64]) -> ThrustCommand {
         let th = &self.vessel.thrusters.thrusters;
-        let thrusters = thrust
+        let thrusters: Vec<f64> = thrust
             .iter()
             .zip(th)
             .map(|(f, t)| {
@@ -95,12 +73,43 @@ impl CoreController {
                 }
             })
             .collect();
-        let tau = self.vessel.thrusters.generalized_force(thrust);
+        let (surge, yaw) = self.throttle_steering(&thrusters);
         ThrustCommand {
             thrusters,
-            surge: (tau[0] / self.max_surge).clamp(-1.0, 1.0),
-            yaw: (tau[2] / self.max_yaw).clamp(-1.0, 1.0),
+            surge,
+            yaw,
         }
+    }
+
+    /// Throttle and steering whose skid-steer mix gives the fitted levels `levels` (fractions of
+    /// each thruster's limit) as closely as it can, by least squares.
+    ///
+    /// The mix (an autopilot's MANUAL mode on a boat frame, and `rescue sitl`'s RC path) drives
+    /// every thruster that pushes forward at `throttle` and every one with a yaw arm at
+    /// `± steering`: level_i = a_i·throttle + b_i·steering with a_i = sign(B₁ᵢ), b_i = sign(B₃ᵢ).
+    /// Matching the levels, not `X`/`X_max` and `N`/`N_max`, keeps what the core asked for when
+    /// reverse thrust is weaker than forward: a spot turn (X = 0) then goes out as steering
+    /// alone on levels the fitting chose, not as a yaw moment that pushes the boat forward.
+    fn throttle_steering(&self, levels: &[f64]) -> (f64, f64) {
+        let sign = |c: f64| if c.abs() > 1e-9 { c.signum() } else { 0.0 };
+        let (mut aa, mut ab, mut bb, mut al, mut bl) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (t, l) in self.vessel.thrusters.thrusters.iter().zip(levels) {
+            let c = t.column();
+            let (a, b) = (sign(c[0]), sign(c[2]));
+            aa += a * a;
+            ab += a * b;
+            bb += b * b;
+            al += a * l;
+            bl += b * l;
+        }
+        let det = aa * bb - ab * ab;
+        let (throttle, steering) = if det.abs() > 1e-9 {
+            ((bb * al - ab * bl) / det, (aa * bl - ab * al) / det)
+        } else {
+            // one of the two has no thruster of its own: each on its own
+            (al / aa.max(1e-9), bl / bb.max(1e-9))
+        };
+        (throttle.clamp(-1.0, 1.0), steering.clamp(-1.0, 1.0))
     }
 }
 
@@ -143,5 +152,66 @@ impl ThrustController for CoreController {
     fn reset(&mut self) {
         self.sim = self.fresh.clone();
         self.last_time = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn controller() -> CoreController {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/paper-table2.toml"
+        ))
+        .unwrap();
+        let scenario = Scenario::from_toml_str(&text, "paper-table2.toml").unwrap();
+        CoreController::new(scenario, VesselParams::otter()).unwrap()
+    }
+
+    /// The skid-steer mix of `rescue sitl` and an autopilot's MANUAL mode (eq 13's layout:
+    /// centre, port, starboard; port has the positive yaw arm).
+    fn mix(throttle: f64, steering: f64) -> [f64; 3] {
+        [throttle, throttle + steering, throttle - steering].map(|l| l.clamp(-1.0, 1.0))
+    }
+
+    #[test]
+    fn throttle_and_steering_give_back_the_fitted_levels() {
+        let c = controller();
+        for (t, s) in [
+            (0.0, 0.6),
+            (-0.4, 0.3),
+            (0.5, -0.5),
+            (1.0, 0.0),
+            (-0.2, -0.7),
+        ] {
+            let (t2, s2) = c.throttle_steering(&mix(t, s));
+            assert!(
+                (t2 - t).abs() < 1e-12 && (s2 - s).abs() < 1e-12,
+                "{t} {s}: {t2} {s2}"
+            );
+        }
+        // a spot turn (X = 0, N = 65.8 N·m): its mix pushes the boat by 1.8 N and turns it by
+        // 59 N·m; throttle X/X_max = 0 and steering N/N_max = 0.70 would push it by +37 N
+        // (reverse thrust is weaker than forward)
+        let th = VesselParams::otter().thrusters;
+        let thrust = [-33.3, 100.0, -66.7];
+        let fitted = th.generalized_force(&thrust);
+        let cmd = c.to_command(&thrust);
+        let levels = mix(cmd.surge, cmd.yaw);
+        let flown: Vec<f64> = levels
+            .iter()
+            .zip(&th.thrusters)
+            .map(|(l, t)| {
+                if *l >= 0.0 {
+                    l * t.max_forward
+                } else {
+                    l * t.max_reverse
+                }
+            })
+            .collect();
+        let flown = th.generalized_force(&flown);
+        assert!((flown[0] - fitted[0]).abs() < 5.0, "{fitted:?} {flown:?}");
+        assert!(flown[2] > 0.8 * fitted[2], "{fitted:?} {flown:?}");
     }
 }
