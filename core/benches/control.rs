@@ -102,6 +102,38 @@ fn closed_loop(c: &mut Criterion) {
             black_box(o)
         })
     });
+    // The same slot with LOS guidance (path projection, schedule, LOS course, safety check).
+    let mut los_cfg = initial.config().clone();
+    los_cfg.guidance.law = rescue_core::guidance::GuidanceLaw::Los;
+    let los = Simulation::new(los_cfg.clone()).unwrap();
+    let mut sim = los.clone();
+    c.bench_function("closed loop/one slot step, LOS (paper scene, otter)", |b| {
+        b.iter(|| {
+            let o = sim.step(black_box(slot), &inputs).unwrap();
+            if o.arrived {
+                sim = los.clone();
+            }
+            black_box(o)
+        })
+    });
+    // What `rescue simulate` computes for the paper scene, without the files: plan, then fly
+    // every 0.02 s step to arrival (flown clearance checked per step).
+    let mut whole = c.benchmark_group("closed loop/whole paper run (plan + fly to arrival)");
+    whole.sample_size(10);
+    for (name, cfg) in [("flow", initial.config().clone()), ("los", los_cfg)] {
+        whole.bench_function(name, |b| {
+            b.iter(|| {
+                let limit = cfg.time_limit;
+                let f = Simulation::new(cfg.clone())
+                    .unwrap()
+                    .fly(limit, &|_| SimInputs::default())
+                    .unwrap();
+                assert!(f.last.arrived);
+                black_box(f)
+            })
+        });
+    }
+    whole.finish();
     let mut sim = initial.clone();
     c.bench_function("closed loop/communication step h = 0.1 s", |b| {
         b.iter(|| {

@@ -11,7 +11,7 @@
 use rescue_core::guidance::GuidanceLaw;
 use rescue_core::harbour::{harbour_scene, HarbourConfig};
 use rescue_core::scenario::Scenario;
-use rescue_core::sim::{SimConfig, SimInputs, Simulation};
+use rescue_core::sim::{Flight, SimConfig, SimInputs, Simulation};
 use rescue_core::vessel::VesselParams;
 
 const SCENES: [(&str, &str); 4] = [
@@ -45,48 +45,47 @@ struct Flown {
 }
 
 fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
-    let d0 = sc.planner.d0;
     let mut cfg = SimConfig::new(sc, vessel.clone()).unwrap();
     cfg.guidance.law = law;
-    let dt = cfg.dt;
+    // GAINS=name=value,...: tuning overrides of the guidance gains.
+    if let Ok(v) = std::env::var("GAINS") {
+        for kv in v.split(',').filter(|s| !s.is_empty()) {
+            let (k, x) = kv.split_once('=').expect("GAINS: name=value");
+            let x: f64 = x.parse().expect("GAINS: a number");
+            let g = &mut cfg.guidance;
+            match k {
+                "slow_clearance" => g.slow_clearance = x,
+                "min_speed_factor" => g.min_speed_factor = x,
+                "spot_turn" => g.spot_turn = x,
+                "lookahead_time" => g.lookahead_time = x,
+                "min_lookahead" => g.min_lookahead = x,
+                "lookahead" => g.lookahead = x,
+                "heading_omega" => g.heading_omega = x,
+                "replan_deviation" => g.replan_deviation = x,
+                "yaw_share" => g.schedule.yaw_share = x,
+                "decel_share" => g.schedule.decel_share = x,
+                _ => panic!("GAINS: unknown gain {k}"),
+            }
+        }
+    }
     let mut sim = Simulation::new(cfg).unwrap();
     let planned = sim.tracked_path().reaches_goal;
     let len = sim.tracked_path().length();
     let cruise = sim.schedule().cruise;
     // Generous: 60 s plus four times the plan at cruise speed.
     let limit = 60.0 + 4.0 * len / cruise;
-    let mut o = sim.outputs();
-    let mut prev = (o.state.eta, o.clearance);
-    let mut left = o.clearance >= d0;
-    let mut worst = f64::INFINITY;
-    let mut at = (0.0, [0.0; 3]);
-    // TRACE=t0,t1: every slot's decision in that window.
-    let trace: Option<(f64, f64)> = std::env::var("TRACE").ok().and_then(|v| {
-        let (a, b) = v.split_once(',')?;
-        Some((a.parse().ok()?, b.parse().ok()?))
-    });
-    while planned && sim.time() < limit && !o.arrived && !o.collided {
-        let mut log = Vec::new();
-        o = sim
-            .step_logged(dt, &SimInputs::default(), Some(&mut log))
-            .unwrap();
-        if let (Some(r), Some(w)) = (log.first(), &trace) {
-            if r.time >= w.0 && r.time <= w.1 {
-                println!(
-                    "    t {:.1} x {:.3} y {:.3} psi {:.3} u {:.3} v {:.3} r {:.3} e {:.3} c {:.3} td {:.1?}",
-                    r.time, r.state.eta[0], r.state.eta[1], r.state.eta[2], r.state.nu[0], r.state.nu[1], r.state.nu[2], r.cross_track, o.clearance, r.td
-                );
-            }
+    let f = if planned {
+        sim.fly(limit, &|_| SimInputs::default()).unwrap()
+    } else {
+        Flight {
+            last: sim.outputs(),
+            time: 0.0,
+            flown_clearance: f64::INFINITY,
+            worst_at: (0.0, [0.0; 3]),
         }
-        let l = (o.state.eta[0] - prev.0[0]).hypot(o.state.eta[1] - prev.0[1]);
-        let c = (0.5 * (o.clearance + prev.1 - l)).min(o.clearance);
-        if left && c < worst {
-            worst = c;
-            at = (sim.time(), o.state.eta);
-        }
-        left |= o.clearance >= d0;
-        prev = (o.state.eta, o.clearance);
-    }
+    };
+    let o = f.last;
+    let (worst, at) = (f.flown_clearance, f.worst_at);
     Flown {
         planned,
         arrived: o.arrived,

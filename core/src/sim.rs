@@ -181,6 +181,22 @@ pub struct SimOutputs {
     pub replans: u64,
 }
 
+/// Summary of a run flown to its end by [`Simulation::fly`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Flight {
+    /// The outputs at the end.
+    pub last: SimOutputs,
+    /// Simulated time at the end, s.
+    pub time: f64,
+    /// Flown clearance, m: the least lower bound over every internal step's segment `ab`,
+    /// `min(c_b, (c_a + c_b - |ab|)/2)` (the clearance is 1-Lipschitz, so no point of the
+    /// segment is closer), counted from when the track first has `D0` of clearance (a start on
+    /// a surface is not held against it). `+∞` if the track never had `D0`.
+    pub flown_clearance: f64,
+    /// Time (s) and pose `[x m, y m, ψ rad]` of the flown clearance.
+    pub worst_at: (f64, [f64; 3]),
+}
+
 /// What the controller decided for one slot (for logs and figures).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SlotRecord {
@@ -531,6 +547,36 @@ impl Simulation {
         }
         self.update_status();
         Ok(self.outputs())
+    }
+
+    /// Flies the run one internal step `dt` at a time, with `inputs(t)` at time `t`, until it
+    /// arrives, collides or reaches `limit` s, and returns the [`Flight`] (every integration
+    /// step checked, segments included).
+    pub fn fly(&mut self, limit: f64, inputs: &dyn Fn(f64) -> SimInputs) -> Result<Flight, Error> {
+        let d0 = self.config.scenario.planner.d0;
+        let dt = self.config.dt;
+        let mut o = self.outputs();
+        let mut prev = (o.state.eta, o.clearance);
+        let mut left = o.clearance >= d0;
+        let mut worst = f64::INFINITY;
+        let mut at = (self.time(), o.state.eta);
+        while self.time() < limit && !o.arrived && !o.collided {
+            o = self.step(dt, &inputs(self.time()))?;
+            let l = (o.state.eta[0] - prev.0[0]).hypot(o.state.eta[1] - prev.0[1]);
+            let c = (0.5 * (o.clearance + prev.1 - l)).min(o.clearance);
+            if left && c < worst {
+                worst = c;
+                at = (self.time(), o.state.eta);
+            }
+            left |= o.clearance >= d0;
+            prev = (o.state.eta, o.clearance);
+        }
+        Ok(Flight {
+            last: o,
+            time: self.time(),
+            flown_clearance: worst,
+            worst_at: at,
+        })
     }
 
     /// `B τ_fitted + disturbance`, body frame.
@@ -1127,28 +1173,12 @@ mod paper_scene {
         ),
     ];
 
-    /// Flies `sc` with step `dt` (every integration step is an output) and returns the outputs
-    /// and the flown clearance: the least lower bound over every step's segment
-    /// (`(c_a + c_b - |ab|)/2`, the clearance being 1-Lipschitz), counted from when the track
-    /// first has `D0` of clearance (the start (0, 10) lies on obstacle 7's surface).
+    /// Flies `cfg` to its time limit ([`Simulation::fly`]): the outputs at the end, the flown
+    /// clearance and the time.
     pub(crate) fn fly(cfg: SimConfig, inputs: &dyn Fn(f64) -> SimInputs) -> (SimOutputs, f64, f64) {
-        let d0 = cfg.scenario.planner.d0;
-        let (dt, limit) = (cfg.dt, cfg.time_limit);
-        let mut sim = Simulation::new(cfg).unwrap();
-        let mut o = sim.outputs();
-        let mut prev = (o.state.eta, o.clearance);
-        let mut left = o.clearance >= d0;
-        let mut worst = f64::INFINITY;
-        while sim.time() < limit && !o.arrived && !o.collided {
-            o = sim.step(dt, &inputs(sim.time())).unwrap();
-            let l = (o.state.eta[0] - prev.0[0]).hypot(o.state.eta[1] - prev.0[1]);
-            if left {
-                worst = worst.min(0.5 * (o.clearance + prev.1 - l)).min(o.clearance);
-            }
-            left |= o.clearance >= d0;
-            prev = (o.state.eta, o.clearance);
-        }
-        (o, worst, sim.time())
+        let limit = cfg.time_limit;
+        let f = Simulation::new(cfg).unwrap().fly(limit, inputs).unwrap();
+        (f.last, f.flown_clearance, f.time)
     }
 
     #[test]
