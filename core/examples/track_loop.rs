@@ -64,6 +64,7 @@ fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
                 "replan_deviation" => g.replan_deviation = x,
                 "yaw_share" => g.schedule.yaw_share = x,
                 "decel_share" => g.schedule.decel_share = x,
+                "band_fraction" => cfg.safety.band_fraction = x,
                 _ => panic!("GAINS: unknown gain {k}"),
             }
         }
