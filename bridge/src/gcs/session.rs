@@ -1251,8 +1251,10 @@ impl Session {
         };
         out.extend(self.on_tick_stage(now));
         match self.stage {
-            Stage::Lost if self.cfg.control == Control::Thrusters => {
-                // keep the thrusters at zero in case the vehicle hears us
+            // keep the thrusters at zero in case the vehicle hears us, unless the operator has
+            // control (found by the bridge_session fuzz target: the link came back, the operator
+            // took control while the vehicle readied again, and the link was lost again)
+            Stage::Lost if self.cfg.control == Control::Thrusters && self.operator.is_none() => {
                 out.extend(self.thrust_message(now, &self.zero_command()));
             }
             Stage::Arm(..) | Stage::Mode(..) if self.cfg.control == Control::Thrusters => {
@@ -2158,6 +2160,61 @@ mod tests {
             );
         }
         assert!(s.operator_in_control() && !s.finished());
+    }
+
+    /// Regression (bridge_session fuzz target): in thruster control the link was lost, came
+    /// back, the operator took control while the vehicle readied again, and the link was lost
+    /// again: the lost-link stage kept streaming zero thrust over the operator's head.
+    #[test]
+    fn no_zero_thrust_on_a_second_link_loss_under_the_operator() {
+        let goal = [300.0, 0.0];
+        let mut s = Session::new(
+            SessionConfig::new(Control::Thrusters, Until::Arrived, goal, 1.0),
+            MissionSource::Ready(plan()),
+            Some(Box::new(Constant)),
+            None,
+        );
+        let mut v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_PX4);
+        let hold = operator_command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, mode::HOLD as f32);
+        let (mut back, mut took) = (false, false);
+        run_from(&mut s, &mut v, goal, 0, 40, |t, s, v| {
+            let secs = t.as_secs_f64();
+            // silent from 10 s on (lost at 13.5 s); one heartbeat at 15 s of a vehicle booting
+            // again brings the link back, the bridge waits for it to be ready, the operator
+            // takes control meanwhile, and the link is lost again at 18.5 s
+            v.silent = secs >= 10.0;
+            if !back && secs >= 15.0 {
+                back = true;
+                let mut hb = v.heartbeat();
+                if let MavMessage::HEARTBEAT(h) = &mut hb {
+                    h.system_status = mavlink::dialects::ardupilotmega::MavState::MAV_STATE_BOOT;
+                }
+                return s.on_message(t, &FakeVehicle::hdr(), &hb);
+            }
+            if back && !took && secs >= 15.5 {
+                took = true;
+                return s.on_operator(t, &hold);
+            }
+            Vec::new()
+        });
+        assert!(took && s.operator_in_control(), "{:?}", s.report());
+        assert!(s.report().link_losses >= 2, "{:?}", s.report());
+        let t0 = Duration::from_secs(40);
+        for k in 0..50 {
+            let out = s.on_tick(t0 + Duration::from_millis(100 * k));
+            let commands: Vec<_> = out
+                .iter()
+                .filter(|m| {
+                    !matches!(m, MavMessage::COMMAND_LONG(c)
+                    if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
+                        || c.command == MavCmd::MAV_CMD_REQUEST_MESSAGE)
+                })
+                .collect();
+            assert!(
+                commands.is_empty(),
+                "commanded while the operator has control: {commands:?}"
+            );
+        }
     }
 
     /// Regression (bridge_session fuzz target): MISSION_CURRENT seq 65535 overflowed the
