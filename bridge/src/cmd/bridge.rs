@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rescue_core::scenario::Scenario;
@@ -13,7 +14,7 @@ use rescue_core::vessel::VesselParams;
 use rescue_core::Vec3;
 use tokio::sync::watch;
 
-use crate::gcs::plan::{mission_plan, plan_waypoints, PlannedPath};
+use crate::gcs::plan::{mission_plan, plan_waypoints, MarginReport, PlannedPath};
 use crate::gcs::run::{drive, DriverOptions, Outcome};
 use crate::gcs::session::{
     Control, MissionSource, PlanInfo, Session, SessionConfig, ThrustController, ThrusterOutput,
@@ -59,7 +60,10 @@ pub struct Args {
     /// Distance to the goal that counts as arrived, m (at least the scenario's goal tolerance).
     #[arg(long, default_value_t = 2.0)]
     pub arrive_radius: f64,
-    /// Wanted clearance of every mission segment, m.
+    /// The autopilot's tracking tolerance, m (how far off a leg it may fly, corner cuts
+    /// included): every mission leg keeps the scenario's D0 plus this from every obstacle
+    /// surface wherever the planned path leaves room; where the path itself passes closer the
+    /// mission keeps the planned points there, and the plan line says so with the numbers.
     #[arg(long, default_value_t = 1.5)]
     pub margin: f64,
     /// Write the run's summary (report, track, events) as JSON here.
@@ -94,6 +98,9 @@ pub struct Prepared {
     pub session: Session,
     /// Driver options.
     pub driver: DriverOptions,
+    /// The margin report of the latest plan: of the scenario's start first, then of the plan
+    /// made from where the boat is once the vehicle is ready.
+    pub margin: Arc<Mutex<MarginReport>>,
 }
 
 impl std::fmt::Debug for Prepared {
@@ -180,10 +187,15 @@ pub fn prepare_scenario(
     scfg.feedback_hz = args.rate;
     // the plan starts where the boat is once the vehicle is ready (about the datum)
     let to_plan = scenario.clone();
+    let margin = Arc::new(Mutex::new(planned.margin.clone()));
+    let latest = Arc::clone(&margin);
     let mission = MissionSource::FromHome(Box::new(move |datum, at| {
         let mut s = to_plan.clone();
         s.start = [at[0], at[1], s.start[2]];
         let p = plan_waypoints(&s, &cfg)?;
+        if let Ok(mut m) = latest.lock() {
+            *m = p.margin.clone();
+        }
         let info = PlanInfo {
             start: at,
             points: p.plan.points.iter().map(|q| [q.x, q.y]).collect(),
@@ -205,13 +217,14 @@ pub fn prepare_scenario(
     session.note(
         Duration::ZERO,
         format!(
-            "plan {:?}: {} waypoints over {:.1} m to ({:.1}, {:.1}), min segment clearance {:.2} m",
+            "plan {:?}: {} waypoints over {:.1} m to ({:.1}, {:.1}), min segment clearance {:.2} m; {}",
             scenario.name,
             planned.waypoints.len(),
             planned.plan.metrics.length,
             goal.x,
             goal.y,
-            planned.min_segment_clearance
+            planned.min_segment_clearance,
+            planned.margin.text()
         ),
     );
     let mut driver = DriverOptions::new(args.vehicle.clone());
@@ -226,11 +239,17 @@ pub fn prepare_scenario(
         planned,
         session,
         driver,
+        margin,
     })
 }
 
-/// The summary printed at the end of a run.
-pub fn summary_text(args: &Args, planned: &PlannedPath, o: &Outcome) -> String {
+/// The summary printed at the end of a run (`margin`: the report of the mission flown).
+pub fn summary_text(
+    args: &Args,
+    planned: &PlannedPath,
+    margin: &MarginReport,
+    o: &Outcome,
+) -> String {
     let r = &o.report;
     let yes = |b: bool| if b { "yes" } else { "no" };
     let mut s = String::new();
@@ -266,6 +285,7 @@ pub fn summary_text(args: &Args, planned: &PlannedPath, o: &Outcome) -> String {
             planned.min_segment_clearance
         )),
     }
+    s.push_str(&format!("  margin        {}\n", margin.text()));
     s.push_str(&format!(
         "  mission       {} items, uploaded {} ({} of {} uploads), first in {}\n",
         r.mission_items,
@@ -349,6 +369,8 @@ pub struct SummaryJson<'a> {
     pub planned: Vec<[f64; 2]>,
     /// The waypoints, NED m.
     pub waypoints: Vec<[f64; 2]>,
+    /// Where the mission's legs keep D0 + margin, and where not.
+    pub margin: MarginReport,
     /// The run.
     #[serde(flatten)]
     pub outcome: &'a Outcome,
@@ -379,6 +401,7 @@ pub fn run(args: Args) -> ExitCode {
         planned,
         session,
         driver,
+        margin,
     } = prepared;
     if !args.quiet {
         eprintln!(
@@ -405,7 +428,10 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };
-    print!("{}", summary_text(&args, &planned, &outcome));
+    let margin = margin
+        .lock()
+        .map_or_else(|e| e.into_inner().clone(), |m| m.clone());
+    print!("{}", summary_text(&args, &planned, &margin, &outcome));
     if let Some(path) = &args.summary {
         let json = SummaryJson {
             scenario: &scenario.name,
@@ -420,6 +446,7 @@ pub fn run(args: Args) -> ExitCode {
             } else {
                 outcome.mission_waypoints.clone()
             },
+            margin,
             outcome: &outcome,
         };
         if let Err(e) = write_json_atomic(path, &json) {

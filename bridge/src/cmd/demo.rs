@@ -19,7 +19,7 @@ use serde::Serialize;
 
 use crate::cmd::bridge::{prepare_scenario, summary_text, Args as BridgeArgs};
 use crate::gcs::harness::{start_sitl, SitlOptions};
-use crate::gcs::plan::PlannedPath;
+use crate::gcs::plan::{MarginReport, PlannedPath};
 use crate::gcs::run::{drive, Outcome};
 use crate::gcs::session::{Control, ThrusterOutput, Until};
 use crate::output::OutputDir;
@@ -65,6 +65,8 @@ struct DemoSummary<'a> {
     planning_time_s: f64,
     waypoints: Vec<[f64; 2]>,
     min_segment_clearance_m: f64,
+    /// Where the mission run's legs keep D0 + margin, and where not.
+    margin: MarginReport,
     speedup: f64,
     mission: RunSummary<'a>,
     thrusters: RunSummary<'a>,
@@ -97,7 +99,7 @@ async fn fly(
     vessel: &VesselParams,
     args: &Args,
     control: Control,
-) -> Result<(PlannedPath, Outcome), String> {
+) -> Result<(PlannedPath, MarginReport, Outcome), String> {
     let mut b = bridge_args(control, args.rate, args.quiet);
     let prepared = prepare_scenario(&b, scenario.clone(), Some(vessel.clone()))?;
     let towards = prepared.planned.waypoints.first().copied();
@@ -126,8 +128,12 @@ async fn fly(
         .map_err(|e| e.to_string());
     let _ = sitl.stop().await;
     let outcome = outcome?;
-    println!("{}", summary_text(&b, &prepared.planned, &outcome));
-    Ok((prepared.planned, outcome))
+    let margin = prepared
+        .margin
+        .lock()
+        .map_or_else(|e| e.into_inner().clone(), |m| m.clone());
+    println!("{}", summary_text(&b, &prepared.planned, &margin, &outcome));
+    Ok((prepared.planned, margin, outcome))
 }
 
 /// Runs `rescue demo`.
@@ -186,7 +192,7 @@ pub fn run(args: Args) -> ExitCode {
         let t = fly(&scenario, &vessel, &args, Control::Thrusters).await?;
         Ok::<_, String>((m, t))
     });
-    let ((planned, mission), (_, thrusters)) = match runs {
+    let ((planned, margin, mission), (_, _, thrusters)) = match runs {
         Ok(r) => r,
         Err(e) => {
             eprintln!("rescue demo: {e}");
@@ -202,6 +208,7 @@ pub fn run(args: Args) -> ExitCode {
         planning_time_s: planned.plan.metrics.planning_time_s,
         waypoints: planned.waypoints.iter().map(|p| [p.x, p.y]).collect(),
         min_segment_clearance_m: planned.min_segment_clearance,
+        margin,
         speedup: args.speedup,
         mission: RunSummary {
             control: Control::Mission,

@@ -12,6 +12,8 @@ use rescue_core::scenario::{FieldKind, Mode, Scenario};
 use rescue_core::Vec3;
 use serde::Serialize;
 
+use crate::gcs::plan::{mission_from_plan, MarginReport, PlannedPath};
+use crate::gcs::waypoints::DecimateConfig;
 use crate::output::OutputDir;
 use crate::plot::{self, Marker, Track};
 
@@ -36,6 +38,11 @@ pub struct Args {
     /// Output directory, replaced as a whole when the run succeeds.
     #[arg(long, default_value = "out/plan")]
     pub out: PathBuf,
+    /// The autopilot's tracking tolerance for the mission `rescue bridge` would upload, m
+    /// (as `rescue bridge --margin`): `path.json` gets its waypoints and where its legs keep D0
+    /// plus this from the obstacles (surface mode, a plan that reaches the goal).
+    #[arg(long, default_value_t = 1.5)]
+    pub margin: f64,
 }
 
 /// Parses "X,Y,Z" (metres).
@@ -71,6 +78,25 @@ struct StallJson {
     reason: String,
 }
 
+/// The mission of a plan in `path.json`.
+#[derive(Debug, Serialize)]
+struct MissionJson {
+    /// Waypoints, start left out, goal last (NED m).
+    waypoints: Vec<[f64; 2]>,
+    /// Per leg (leg k ends at waypoint k): whether it keeps D0 + margin, its certified bound.
+    legs: Vec<LegJson>,
+    /// Where the margin holds and where not.
+    margin: MarginReport,
+}
+
+/// One leg of the mission in `path.json`.
+#[derive(Debug, Serialize)]
+struct LegJson {
+    holds: bool,
+    bound: f64,
+    path_min: f64,
+}
+
 /// `path.json`.
 #[derive(Debug, Serialize)]
 struct PathJson {
@@ -83,6 +109,8 @@ struct PathJson {
     mean_clearance: f64,
     planning_time_s: f64,
     escapes: usize,
+    /// The mission `rescue bridge` would upload (surface mode, goal reached).
+    mission: Option<MissionJson>,
     mode: Mode,
     field: FieldKind,
     start: [f64; 3],
@@ -121,8 +149,13 @@ fn arr(v: &Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// Writes `path.json`, `path.csv` and `path.svg` for a plan into `out`.
-pub fn write_plan(out: &OutputDir, s: &Scenario, p: &Plan) -> Result<(), String> {
+/// Writes `path.json`, `path.csv` and `path.svg` for a plan (and its mission) into `out`.
+pub fn write_plan(
+    out: &OutputDir,
+    s: &Scenario,
+    p: &Plan,
+    mission: Option<&PlannedPath>,
+) -> Result<(), String> {
     let obstacles = s.superquadrics();
     let json = PathJson {
         reached: p.reached,
@@ -137,6 +170,20 @@ pub fn write_plan(out: &OutputDir, s: &Scenario, p: &Plan) -> Result<(), String>
         mean_clearance: p.metrics.mean_clearance,
         planning_time_s: p.metrics.planning_time_s,
         escapes: p.escapes,
+        mission: mission.map(|m| MissionJson {
+            waypoints: m.waypoints.iter().map(|w| [w.x, w.y]).collect(),
+            legs: m
+                .decimation
+                .legs
+                .iter()
+                .map(|l| LegJson {
+                    holds: l.holds,
+                    bound: l.bound,
+                    path_min: l.path_min,
+                })
+                .collect(),
+            margin: m.margin.clone(),
+        }),
         mode: s.planner.mode,
         field: s.planner.field,
         start: arr(&s.start_vec()),
@@ -231,11 +278,22 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };
+    if !(args.margin >= 0.0 && args.margin.is_finite()) {
+        eprintln!("rescue plan: --margin {}: must be ≥ 0", args.margin);
+        return ExitCode::from(super::EXIT_BAD_INPUT);
+    }
     let p = plan(&field, s.start_vec());
+    let mission = (p.reached && s.planner.mode == Mode::Surface).then(|| {
+        let cfg = DecimateConfig {
+            margin: args.margin,
+            ..Default::default()
+        };
+        mission_from_plan(&s, field.clone(), p.clone(), &cfg)
+    });
     let result = OutputDir::create(&args.out)
         .map_err(|e| format!("{}: {e}", args.out.display()))
         .and_then(|out| {
-            write_plan(&out, &s, &p)?;
+            write_plan(&out, &s, &p, mission.as_ref())?;
             out.commit()
                 .map_err(|e| format!("{}: {e}", args.out.display()))
         });
@@ -255,6 +313,14 @@ pub fn run(args: Args) -> ExitCode {
                 p.metrics.mean_clearance,
                 p.metrics.planning_time_s * 1e3
             );
+            if let Some(m) = &mission {
+                let _ = writeln!(
+                    stdout,
+                    "mission: {} waypoints; {}",
+                    m.waypoints.len(),
+                    m.margin.text()
+                );
+            }
             if let Some(st) = &p.stall {
                 let _ = writeln!(
                     stdout,

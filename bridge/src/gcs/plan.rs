@@ -1,14 +1,16 @@
 //! From a scenario to a mission: plan with the core, decimate the path into waypoints whose
-//! segments stay clear, and put them on the WGS-84 ellipsoid about home.
+//! legs keep `D0 + --margin` from the obstacles wherever the path leaves room (and say where it
+//! does not, [`MarginReport`]), and put them on the WGS-84 ellipsoid about home.
 
 use rescue_core::flow::FlowField;
+use rescue_core::metrics::clearance_to;
 use rescue_core::planner::{plan, Plan};
 use rescue_core::scenario::Scenario;
 use rescue_core::Vec3;
 
 use super::mission::{home_item, waypoint_item};
 use super::session::MissionPlan;
-use super::waypoints::{decimate, segment_clearance, DecimateConfig};
+use super::waypoints::{decimate, segment_min, DecimateConfig, Decimation};
 use crate::geo::{Geodetic, LocalFrame};
 
 /// A planned path and the waypoints taken from it (local NED, m).
@@ -22,6 +24,189 @@ pub struct PlannedPath {
     pub waypoints: Vec<Vec3>,
     /// Smallest clearance over the waypoint segments (start to first waypoint included), m.
     pub min_segment_clearance: f64,
+    /// The decimation: the path (the plan's points, the goal appended), its kept points and
+    /// legs. Leg `k` (from 1) ends at waypoint `k`, i.e. mission item `k` on ArduPilot.
+    pub decimation: Decimation,
+    /// The path the decimation took its points from, m (NED).
+    pub path: Vec<Vec3>,
+    /// Where the margin holds and where it does not.
+    pub margin: MarginReport,
+}
+
+/// How far an uploaded waypoint may lie from the planned one, m: `MISSION_ITEM_INT` carries
+/// 1e-7° (1.11 cm of latitude, less of longitude), rounded to the nearest, so each coordinate
+/// moves by at most 0.56 cm. Legs are certified `need + ROUNDING_M` from the obstacles, so that
+/// the uploaded legs keep `need`.
+pub const ROUNDING_M: f64 = 0.01;
+
+/// A run of consecutive legs where the margin does not hold (the planned path itself passes
+/// closer than `D0 + margin`): there the mission keeps the planned points.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FallbackStretch {
+    /// First leg of the run (leg `k` ends at waypoint `k`).
+    pub first_leg: usize,
+    /// Last leg of the run.
+    pub last_leg: usize,
+    /// Length of the run, m.
+    pub length_m: f64,
+    /// Least clearance of the planned points over the run, m.
+    pub path_min_clearance_m: f64,
+    /// Least clearance of the run's legs, m (measured, see [`segment_min`]).
+    pub min_clearance_m: f64,
+    /// The obstacle nearest to the run's closest point (index in the scenario).
+    pub obstacle: usize,
+}
+
+/// Where the uploaded legs keep `D0 + margin` from every obstacle surface, and where not.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MarginReport {
+    /// The scenario's minimum permitted distance `D0`, m.
+    pub d0_m: f64,
+    /// The autopilot's tracking tolerance asked for (`--margin`), m.
+    pub margin_m: f64,
+    /// `D0 + margin`, m: the clearance every leg that holds keeps.
+    pub need_m: f64,
+    /// Number of legs (= waypoints).
+    pub legs: usize,
+    /// Legs certified to keep `need_m` (after rounding to the mission's 1e-7°).
+    pub legs_held: usize,
+    /// Length of all legs, m.
+    pub length_m: f64,
+    /// Length of the legs that hold, m.
+    pub held_length_m: f64,
+    /// Least clearance over all legs, m (measured).
+    pub min_clearance_m: f64,
+    /// The runs of legs where it does not hold.
+    pub stretches: Vec<FallbackStretch>,
+}
+
+impl MarginReport {
+    /// Whether every leg keeps `D0 + margin`.
+    pub fn holds(&self) -> bool {
+        self.legs_held == self.legs
+    }
+
+    /// One line for the operator, with the numbers.
+    pub fn text(&self) -> String {
+        let head = format!(
+            "margin {:.2} m (D0 {:.2} + tolerance {:.2})",
+            self.need_m, self.d0_m, self.margin_m
+        );
+        if self.holds() {
+            return format!(
+                "{head} holds on all {} legs, least clearance {:.2} m",
+                self.legs, self.min_clearance_m
+            );
+        }
+        let mut s = format!(
+            "{head} holds on {} of {} legs ({:.1} of {:.1} m); NOT where the planned path itself \
+             passes closer, where the mission keeps its points:",
+            self.legs_held, self.legs, self.held_length_m, self.length_m
+        );
+        const SHOWN: usize = 4;
+        let mut worst: Vec<&FallbackStretch> = self.stretches.iter().collect();
+        worst.sort_by(|a, b| a.min_clearance_m.total_cmp(&b.min_clearance_m));
+        for (k, f) in worst.iter().take(SHOWN).enumerate() {
+            s.push_str(&format!(
+                "{} legs {}-{} ({:.1} m) down to {:.2} m from obstacle {} (path {:.2} m)",
+                if k == 0 { "" } else { ";" },
+                f.first_leg,
+                f.last_leg,
+                f.length_m,
+                f.min_clearance_m,
+                f.obstacle,
+                f.path_min_clearance_m
+            ));
+        }
+        if worst.len() > SHOWN {
+            s.push_str(&format!("; and {} more stretches", worst.len() - SHOWN));
+        }
+        s
+    }
+}
+
+/// The margin report of a decimation of `path` in `field`.
+fn margin_report(
+    field: &FlowField,
+    path: &[Vec3],
+    d: &Decimation,
+    d0: f64,
+    cfg: &DecimateConfig,
+) -> MarginReport {
+    let clearance = |p: &Vec3| field.clearance(p);
+    let mut r = MarginReport {
+        d0_m: d0,
+        margin_m: cfg.margin,
+        need_m: d0 + cfg.margin,
+        legs: d.legs.len(),
+        legs_held: 0,
+        length_m: 0.0,
+        held_length_m: 0.0,
+        min_clearance_m: f64::INFINITY,
+        stretches: Vec::new(),
+    };
+    let mut open: Option<(FallbackStretch, Vec3)> = None;
+    for (k, leg) in d.legs.iter().enumerate() {
+        let (a, b) = (&path[leg.from], &path[leg.to]);
+        let len = (b - a).norm();
+        let c = segment_min(a, b, cfg.min_probe, &clearance);
+        r.length_m += len;
+        r.min_clearance_m = r.min_clearance_m.min(c);
+        if leg.holds {
+            r.legs_held += 1;
+            r.held_length_m += len;
+            if let Some((f, _)) = open.take() {
+                r.stretches.push(f);
+            }
+            continue;
+        }
+        // the leg's closest path point, for the obstacle it is near
+        let closest = (leg.from..=leg.to)
+            .min_by(|&i, &j| clearance(&path[i]).total_cmp(&clearance(&path[j])))
+            .map_or(*a, |i| path[i]);
+        match &mut open {
+            Some((f, at)) => {
+                f.last_leg = k + 1;
+                f.length_m += len;
+                f.min_clearance_m = f.min_clearance_m.min(c);
+                if leg.path_min < f.path_min_clearance_m {
+                    f.path_min_clearance_m = leg.path_min;
+                    *at = closest;
+                }
+            }
+            None => {
+                open = Some((
+                    FallbackStretch {
+                        first_leg: k + 1,
+                        last_leg: k + 1,
+                        length_m: len,
+                        path_min_clearance_m: leg.path_min,
+                        min_clearance_m: c,
+                        obstacle: 0,
+                    },
+                    closest,
+                ))
+            }
+        }
+        if let Some((f, at)) = &mut open {
+            f.obstacle = nearest_obstacle(field, at);
+        }
+    }
+    if let Some((f, _)) = open {
+        r.stretches.push(f);
+    }
+    r
+}
+
+/// Index of the obstacle nearest to `p`.
+fn nearest_obstacle(field: &FlowField, p: &Vec3) -> usize {
+    field
+        .obstacles()
+        .iter()
+        .enumerate()
+        .map(|(i, q)| (i, clearance_to(q, p, true)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0, |(i, _)| i)
 }
 
 /// Plans `scenario` and decimates the path. Errors (as text naming the scenario) when the
@@ -46,6 +231,17 @@ pub fn plan_waypoints(scenario: &Scenario, cfg: &DecimateConfig) -> Result<Plann
             scenario.name
         ));
     }
+    Ok(mission_from_plan(scenario, field, plan, cfg))
+}
+
+/// The waypoints of a plan that reached the goal of `scenario` in `field` (see
+/// [`plan_waypoints`]).
+pub fn mission_from_plan(
+    scenario: &Scenario,
+    field: FlowField,
+    plan: Plan,
+    cfg: &DecimateConfig,
+) -> PlannedPath {
     let mut path = plan.points.clone();
     // the last point is within the goal tolerance; the mission ends on the goal itself
     let goal = field.project(scenario.goal_vec());
@@ -53,26 +249,19 @@ pub fn plan_waypoints(scenario: &Scenario, cfg: &DecimateConfig) -> Result<Plann
         path.push(goal);
     }
     let clearance = |p: &Vec3| field.clearance(p);
-    let keep = decimate(&path, cfg, &clearance);
-    let min_segment_clearance = keep
-        .windows(2)
-        .map(|w| {
-            segment_clearance(
-                &path[w[0]],
-                &path[w[1]],
-                f64::INFINITY,
-                cfg.min_probe,
-                &clearance,
-            )
-        })
-        .fold(f64::INFINITY, f64::min);
-    let waypoints = keep.iter().skip(1).map(|&i| path[i]).collect();
-    Ok(PlannedPath {
+    let d0 = scenario.planner.d0;
+    let decimation = decimate(&path, d0 + cfg.margin + ROUNDING_M, d0, cfg, &clearance);
+    let margin = margin_report(&field, &path, &decimation, d0, cfg);
+    let waypoints = decimation.keep.iter().skip(1).map(|&i| path[i]).collect();
+    PlannedPath {
+        min_segment_clearance: margin.min_clearance_m,
         field,
         plan,
         waypoints,
-        min_segment_clearance,
-    })
+        decimation,
+        path,
+        margin,
+    }
 }
 
 /// The mission items of `waypoints` (local NED) about `home`.
@@ -111,23 +300,31 @@ mod tests {
         );
         let goal = s.goal_vec();
         assert!((p.waypoints.last().unwrap() - goal).norm() < 1e-9);
-        // every segment at least as clear as the path itself less the slack
+        // the margin of 2 m cannot hold in the scene's narrow passages: said so, with the
+        // planned points kept there; where it holds, the legs keep it
+        let m = &p.margin;
+        assert_eq!(m.need_m, s.planner.d0 + cfg.margin);
+        assert_eq!(m.legs, p.waypoints.len());
+        assert!(!m.holds() && !m.stretches.is_empty(), "{}", m.text());
+        assert!(m.text().contains("NOT where"), "{}", m.text());
         let path_min = p.plan.metrics.min_clearance;
-        assert!(
-            p.min_segment_clearance >= cfg.margin.min(path_min - cfg.slack) - cfg.min_probe,
-            "segments {} path {}",
-            p.min_segment_clearance,
-            path_min
-        );
-        // and no segment enters an obstacle, checked densely
-        let mut prev = s.start_vec();
-        for w in &p.waypoints {
-            for k in 0..=200 {
-                let q = prev + (w - prev) * (k as f64 / 200.0);
-                assert!(p.field.clearance(&q) > 0.0, "segment point {q:?}");
+        for (k, leg) in p.decimation.legs.iter().enumerate() {
+            let (a, b) = (p.path[leg.from], p.path[leg.to]);
+            let mut c = f64::INFINITY;
+            for i in 0..=400 {
+                c = c.min(p.field.clearance(&(a + (b - a) * (i as f64 / 400.0))));
             }
-            prev = *w;
+            if leg.holds {
+                assert!(c >= m.need_m, "leg {} {leg:?}: {c}", k + 1);
+            } else {
+                assert!(
+                    c >= leg.path_min - cfg.fallback_slack - 1e-3 && c >= path_min - 0.03,
+                    "leg {} {leg:?}: {c}",
+                    k + 1
+                );
+            }
         }
+        assert!(p.min_segment_clearance >= path_min - cfg.fallback_slack - 1e-3);
     }
 
     #[test]
