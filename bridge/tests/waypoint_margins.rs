@@ -98,7 +98,7 @@ fn check(margin: f64) {
             let target = if leg.holds {
                 need
             } else {
-                Leg::fallback_target(leg.path_min, s.planner.d0, cfg.fallback_slack) - 0.01
+                Leg::fallback_target(leg.path_min, s.planner.d0, &cfg) - 0.01
             };
             let c = leg_min(&obstacles, &a, &b, target);
             seed_min = seed_min.min(c);

@@ -386,7 +386,8 @@ async fn lossy_relay_still_completes_the_upload() {
     };
     let (addr, counts) = relay(sitl.local_addr, faults, 5).await;
     let mut a = args(format!("udpout:{addr}"), Control::Mission, Until::Uploaded);
-    a.timeout = 45.0;
+    // a mission that keeps the planned points in narrow passages has some 30 items
+    a.timeout = 90.0;
     let o = run_bridge(a).await;
     sitl.stop().await.expect("sitl summary");
     let r = &o.report;

@@ -16,7 +16,8 @@
 //!    (a gap narrower than the margin) or because even the next path point's chord dips below
 //!    it, a **fallback** leg: the planned points are kept, and a chord skips some of them only
 //!    where it is certified no closer than the least clearance `c` of the points it replaces,
-//!    less [`DecimateConfig::fallback_slack`] but never below `min(c, D0)`. A fallback leg ends at the first path point that is
+//!    less [`DecimateConfig::fallback_slack`] but never more than [`DecimateConfig::min_probe`]
+//!    below `min(c, D0)`. A fallback leg ends at the first path point that is
 //!    clear by `need` again, so that the next leg can hold. Each leg carries its numbers
 //!    ([`Leg`]) for an honest report.
 //!
@@ -124,10 +125,10 @@ pub struct Leg {
 }
 
 impl Leg {
-    /// What a fallback chord over points of least clearance `path_min` must keep: that less the
-    /// slack, but not below `min(path_min, d0)` (m).
-    pub fn fallback_target(path_min: f64, d0: f64, slack: f64) -> f64 {
-        (path_min - slack).max(path_min.min(d0))
+    /// What a fallback chord over points of least clearance `path_min` must keep (m): that less
+    /// the slack of `cfg`, but no more than its `min_probe` below `min(path_min, d0)`.
+    pub fn fallback_target(path_min: f64, d0: f64, cfg: &DecimateConfig) -> f64 {
+        (path_min - cfg.fallback_slack).max(path_min.min(d0) - cfg.min_probe)
     }
 }
 
@@ -192,7 +193,7 @@ pub fn decimate(
             end += 1;
         }
         let path_min = |j: usize| clear[i..=j].iter().copied().fold(f64::INFINITY, f64::min);
-        let target = |j: usize| Leg::fallback_target(path_min(j), d0, cfg.fallback_slack);
+        let target = |j: usize| Leg::fallback_target(path_min(j), d0, cfg);
         let ok = |j: usize| {
             segment_bound(&path[i], &path[j], target(j), cfg.min_probe, clearance) >= target(j)
         };
@@ -381,7 +382,7 @@ mod tests {
             } else {
                 assert!((l.path_min - 0.6).abs() < 1e-6 || l.path_min > 0.6, "{l:?}");
                 assert!(c >= l.path_min - cfg.fallback_slack, "{l:?} {c}");
-                assert!(c >= 0.5, "{l:?} {c}");
+                assert!(c >= 0.5 - cfg.min_probe, "{l:?} {c}");
             }
         }
         // the arc is thinned (chords of about 0.9 m keep the 2 cm), not kept point by point
