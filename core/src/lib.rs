@@ -21,10 +21,13 @@
 //! - [`allocation`]: box-constrained QP thrust allocation (eq 14) with clarabel.
 //! - [`guidance`]: from the flow (or LOS) to the desired force and moment `T_d`.
 //! - [`fitting`]: constant-thrust fitting (eqs 15-40, 54, 57) and the online quantiser.
+//! - [`safety`]: what the vessel can do, the speed schedule, the stopping-distance safety layer.
 //! - [`sim`]: a closed-loop run as a plain value that can be stepped, copied and serialized.
 //! - [`harbour`]: seeded cluttered harbour scenes, the test and benchmark distribution.
 //! - [`traffic`]: the moving harbour: current, the drifting person, traffic, intercept, COLREG
 //!   encounters, space-time clearance.
+//! - [`moving`]: the moving harbour's planner: a flow field that knows the traffic's
+//!   velocities, space-time re-planning every slot, the COLREG starboard alteration.
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
 
@@ -37,8 +40,10 @@ pub mod flow;
 pub mod guidance;
 pub mod harbour;
 pub mod metrics;
+pub mod moving;
 pub mod obstacle;
 pub mod planner;
+pub mod safety;
 pub mod scenario;
 pub mod sim;
 pub mod thrusters;
