@@ -285,7 +285,9 @@ pub fn summary_text(
             planned.min_segment_clearance
         )),
     }
-    s.push_str(&format!("  margin        {}\n", margin.text()));
+    if args.control == Control::Mission {
+        s.push_str(&format!("  margin        {}\n", margin.text()));
+    }
     s.push_str(&format!(
         "  mission       {} items, uploaded {} ({} of {} uploads), first in {}\n",
         r.mission_items,

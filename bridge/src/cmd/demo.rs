@@ -51,6 +51,9 @@ pub struct Args {
 #[derive(Debug, Serialize)]
 struct RunSummary<'a> {
     control: Control,
+    /// The boat's own least clearance from the obstacles (its centre after every physics step
+    /// of `rescue sitl`), m: the truth the bridge's `min_clearance_m` is measured against.
+    boat_min_clearance_m: Option<f64>,
     #[serde(flatten)]
     outcome: &'a Outcome,
 }
@@ -93,13 +96,17 @@ fn bridge_args(control: Control, rate: f64, quiet: bool) -> BridgeArgs {
     }
 }
 
+/// One run: the plan, the mission's margin report, the bridge's outcome, the boat's own least
+/// clearance.
+type Flown = (PlannedPath, MarginReport, Outcome, Option<f64>);
+
 /// One bridge run against a fresh in-process boat.
 async fn fly(
     scenario: &Scenario,
     vessel: &VesselParams,
     args: &Args,
     control: Control,
-) -> Result<(PlannedPath, MarginReport, Outcome), String> {
+) -> Result<Flown, String> {
     let mut b = bridge_args(control, args.rate, args.quiet);
     let prepared = prepare_scenario(&b, scenario.clone(), Some(vessel.clone()))?;
     let towards = prepared.planned.waypoints.first().copied();
@@ -126,14 +133,18 @@ async fn fly(
     let outcome = drive(prepared.session, &driver, None)
         .await
         .map_err(|e| e.to_string());
-    let _ = sitl.stop().await;
+    let boat = sitl.stop().await;
     let outcome = outcome?;
     let margin = prepared
         .margin
         .lock()
         .map_or_else(|e| e.into_inner().clone(), |m| m.clone());
     println!("{}", summary_text(&b, &prepared.planned, &margin, &outcome));
-    Ok((prepared.planned, margin, outcome))
+    let truth = boat.and_then(|b| b.min_clearance);
+    if let Some(c) = truth {
+        println!("  boat          its own least clearance {c:.2} m (every physics step)");
+    }
+    Ok((prepared.planned, margin, outcome, truth))
 }
 
 /// Runs `rescue demo`.
@@ -192,7 +203,8 @@ pub fn run(args: Args) -> ExitCode {
         let t = fly(&scenario, &vessel, &args, Control::Thrusters).await?;
         Ok::<_, String>((m, t))
     });
-    let ((planned, margin, mission), (_, _, thrusters)) = match runs {
+    let ((planned, margin, mission, mission_truth), (_, _, thrusters, thrusters_truth)) = match runs
+    {
         Ok(r) => r,
         Err(e) => {
             eprintln!("rescue demo: {e}");
@@ -212,10 +224,12 @@ pub fn run(args: Args) -> ExitCode {
         speedup: args.speedup,
         mission: RunSummary {
             control: Control::Mission,
+            boat_min_clearance_m: mission_truth,
             outcome: &mission,
         },
         thrusters: RunSummary {
             control: Control::Thrusters,
+            boat_min_clearance_m: thrusters_truth,
             outcome: &thrusters,
         },
         all_met,

@@ -50,6 +50,8 @@ pub struct ServeSummary {
     pub distance: f64,
     /// The obstacle hit, if any.
     pub collision: Option<String>,
+    /// The least clearance of the boat's centre from the obstacles, after every physics step, m.
+    pub min_clearance: Option<f64>,
     /// Messages received on all links.
     pub received: u64,
     /// Bad packets counted on all links.
@@ -214,6 +216,7 @@ pub async fn serve(
         position: [s.eta[0], s.eta[1]],
         distance: vehicle.distance_travelled(),
         collision: vehicle.collision().map(str::to_string),
+        min_clearance: vehicle.min_clearance(),
         received: counts.0,
         bad: counts.1,
         rejected: counts.2,

@@ -84,6 +84,11 @@ impl Mode {
 pub trait Obstacles: std::fmt::Debug + Send {
     /// The label of an obstacle that contains the point `p` (NED, m), if any.
     fn hit(&self, p: [f64; 3]) -> Option<String>;
+
+    /// Distance from `p` (NED, m) to the nearest obstacle surface, m, where known.
+    fn clearance(&self, _p: [f64; 3]) -> Option<f64> {
+        None
+    }
 }
 
 /// The scenario's superquadric obstacles (eq 56): the boat's centre is inside where `F < 1`.
@@ -105,6 +110,14 @@ impl Obstacles for Superquadrics {
                 }
             })
     }
+
+    fn clearance(&self, p: [f64; 3]) -> Option<f64> {
+        Some(rescue_core::metrics::clearance(
+            &self.0,
+            &rescue_core::Vec3::from(p),
+            &mut Vec::new(),
+        ))
+    }
 }
 
 /// Settings of the simulated boat.
@@ -124,9 +137,9 @@ pub struct VehicleConfig {
     pub wp_radius: f64,
     /// Cruise speed in AUTO, GUIDED, RTL (WP_SPEED), m/s.
     pub wp_speed: f64,
-    /// Gains of the core's guidance in AUTO, GUIDED and RTL ([`plant::autopilot_gains`]: LOS
-    /// along the current leg, lookahead Δ = 2 m). Its `speed` is not used: the cruise speed is
-    /// [`Self::wp_speed`].
+    /// Gains of the core's safe tracking law in AUTO, GUIDED and RTL
+    /// ([`plant::autopilot_gains`], [`plant::Follower`]: along the legs ahead, largest lookahead
+    /// Δ = 2 m). Its `speed` is not used: the cruise speed is [`Self::wp_speed`].
     pub guidance: plant::GuidanceGains,
     /// RC override falls back to neutral after this long without a refresh (wall time).
     pub rc_timeout: Duration,
@@ -166,6 +179,27 @@ impl VehicleConfig {
             boot: BootConfig::quick(),
         }
     }
+}
+
+/// What the autopilot's [`plant::Follower`] follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Following {
+    /// The mission's legs from where AUTO (re)started; kept while its items are reached in
+    /// order, dropped when the mission, the current item or the mode change.
+    Mission,
+    /// One leg, from → to (GUIDED, RTL).
+    Leg([f64; 2], [f64; 2]),
+}
+
+/// Whether `command` is a navigation item the autopilot drives to.
+fn has_position_nav(command: MavCmd) -> bool {
+    matches!(
+        command,
+        MavCmd::MAV_CMD_NAV_WAYPOINT
+            | MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH
+            | MavCmd::MAV_CMD_NAV_LOITER_UNLIM
+            | MavCmd::MAV_CMD_NAV_LOITER_TIME
+    )
 }
 
 /// HEARTBEAT.custom_mode while an ArduPilot Rover initialises.
@@ -218,11 +252,14 @@ pub struct Vehicle {
     rc: Option<Timed<(f64, f64)>>,
     actuators: Option<Timed<Levels>>,
     guided_target: Option<[f64; 2]>,
+    /// The path follower of the legs being flown, and what it follows.
+    follower: Option<(Following, plant::Follower)>,
     obstacles: Option<Box<dyn Obstacles>>,
     collided: Option<String>,
     outbox: Vec<Message>,
     log: Vec<String>,
     distance_travelled: f64,
+    min_clearance: Option<f64>,
     boot: BootState,
     statustext_id: u16,
 }
@@ -338,11 +375,13 @@ impl Vehicle {
             rc: None,
             actuators: None,
             guided_target: None,
+            follower: None,
             obstacles: None,
             collided: None,
             outbox: Vec::new(),
             log: Vec::new(),
             distance_travelled: 0.0,
+            min_clearance: None,
             boot,
             statustext_id: 0,
             cfg,
@@ -397,6 +436,12 @@ impl Vehicle {
     /// Distance travelled through the water, m.
     pub fn distance_travelled(&self) -> f64 {
         self.distance_travelled
+    }
+
+    /// The least clearance of the boat's centre from the obstacles so far, m, taken after every
+    /// physics step (`None` without obstacles that know their distance).
+    pub fn min_clearance(&self) -> Option<f64> {
+        self.min_clearance
     }
 
     /// The local frame.
@@ -562,6 +607,7 @@ impl Vehicle {
     }
 
     fn on_mission_event(&mut self, ev: MissionEvent) {
+        self.follower = None;
         match ev {
             MissionEvent::Replaced { count } => {
                 self.auto = AutoState {
@@ -597,6 +643,7 @@ impl Vehicle {
 
     fn set_mode(&mut self, mode: Mode) {
         if mode != self.mode {
+            self.follower = None;
             self.mode = mode;
             self.log.push(format!("mode {}", mode.name()));
         }
@@ -677,6 +724,7 @@ impl Vehicle {
     }
 
     fn start_mission(&mut self, seq: u16) {
+        self.follower = None;
         self.auto.current = seq;
         self.auto.complete = false;
         self.auto.hold_until = None;
@@ -1025,6 +1073,7 @@ impl Vehicle {
         self.set_mode(Mode::Hold);
         self.rc = None;
         self.actuators = None;
+        self.follower = None;
         self.auto = AutoState {
             current: 0,
             leg_start: [self.state.eta[0], self.state.eta[1]],
@@ -1209,19 +1258,79 @@ impl Vehicle {
         }
     }
 
-    /// Thruster levels that follow the leg `from → to` (the core's LOS guidance and loops,
-    /// [`plant::leg_force`], then the allocation).
+    /// Thruster levels that follow the leg `from → to` (the core's safe tracking law,
+    /// [`plant::Follower`], then the allocation).
     fn go_to(&mut self, from: [f64; 2], to: [f64; 2]) -> Levels {
-        let td = plant::leg_force(
-            &self.cfg.params,
-            &self.cfg.guidance,
-            &self.state,
-            from,
-            to,
-            self.cfg.wp_speed,
-        );
+        let key = Following::Leg(from, to);
+        if self.follower.as_ref().is_none_or(|(k, _)| *k != key) {
+            let f = plant::Follower::new(
+                &self.cfg.params,
+                &self.cfg.guidance,
+                &[from, to],
+                self.cfg.wp_speed,
+            );
+            self.follower = Some((key, f));
+        }
+        self.follow()
+    }
+
+    /// Thruster levels of the follower in place.
+    fn follow(&mut self) -> Levels {
+        let Some((_, f)) = self.follower.as_mut() else {
+            return ZERO;
+        };
+        let td = f.force(&self.cfg.params, &self.cfg.guidance, &self.state);
         let thrust = self.allocator.allocate(td).thrust;
         self.levels_of(&thrust)
+    }
+
+    /// Where the mission item `item` goes (local NED, m); `pos` for a loiter here.
+    fn item_target(&self, item: &MISSION_ITEM_INT_DATA, pos: [f64; 2]) -> [f64; 2] {
+        match item.command {
+            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => self.home_ned(),
+            _ if mission::is_global_frame(item.frame) => {
+                self.frame.to_ned_surface_e7(item.x, item.y)
+            }
+            MavCmd::MAV_CMD_NAV_LOITER_UNLIM | MavCmd::MAV_CMD_NAV_LOITER_TIME
+                if item.x == 0 && item.y == 0 =>
+            {
+                pos
+            }
+            _ => [f64::from(item.x), f64::from(item.y)], // local frames carry metres
+        }
+    }
+
+    /// Thruster levels along the mission's legs: the current leg (from its start to `target`)
+    /// and the waypoints after it, up to the first item that stops the boat (a hold, a loiter,
+    /// RTL) or the last, so that the follower's schedule slows down before the turns ahead.
+    fn follow_mission(&mut self, target: [f64; 2]) -> Levels {
+        if !matches!(self.follower, Some((Following::Mission, _))) {
+            let mut points = vec![self.auto.leg_start, target];
+            let items = self.mission.items();
+            let current = items.get(self.auto.current as usize);
+            let stops = |it: &MISSION_ITEM_INT_DATA| {
+                it.command != MavCmd::MAV_CMD_NAV_WAYPOINT || it.param1 > 0.0
+            };
+            if current.is_some_and(|it| !stops(it)) {
+                for it in items.iter().skip(self.auto.current as usize + 1) {
+                    if !has_position_nav(it.command) {
+                        continue; // DO_* items in between
+                    }
+                    points.push(self.item_target(it, target));
+                    if stops(it) {
+                        break;
+                    }
+                }
+            }
+            let f = plant::Follower::new(
+                &self.cfg.params,
+                &self.cfg.guidance,
+                &points,
+                self.cfg.wp_speed,
+            );
+            self.follower = Some((Following::Mission, f));
+        }
+        self.follow()
     }
 
     fn auto_control(&mut self, pos: [f64; 2]) -> Levels {
@@ -1245,18 +1354,7 @@ impl Vehicle {
             self.skip_non_nav();
             return ZERO;
         };
-        let target = match item.command {
-            MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH => self.home_ned(),
-            _ if mission::is_global_frame(item.frame) => {
-                self.frame.to_ned_surface_e7(item.x, item.y)
-            }
-            MavCmd::MAV_CMD_NAV_LOITER_UNLIM | MavCmd::MAV_CMD_NAV_LOITER_TIME
-                if item.x == 0 && item.y == 0 =>
-            {
-                pos
-            }
-            _ => [f64::from(item.x), f64::from(item.y)], // local frames carry metres
-        };
+        let target = self.item_target(&item, pos);
         let dist = (target[0] - pos[0]).hypot(target[1] - pos[1]);
         // reached: inside the radius, or past the end of the leg
         let leg = [
@@ -1291,7 +1389,7 @@ impl Vehicle {
             self.advance(target);
             return ZERO;
         }
-        self.go_to(self.auto.leg_start, target)
+        self.follow_mission(target)
     }
 
     fn advance(&mut self, leg_start: [f64; 2]) {
@@ -1326,6 +1424,13 @@ impl Vehicle {
         self.distance_travelled +=
             (after.eta[0] - before.eta[0]).hypot(after.eta[1] - before.eta[1]);
         self.sim_time += h;
+        if let Some(c) = self
+            .obstacles
+            .as_ref()
+            .and_then(|o| o.clearance([after.eta[0], after.eta[1], 0.0]))
+        {
+            self.min_clearance = Some(self.min_clearance.map_or(c, |m| m.min(c)));
+        }
         if self.collided.is_none() {
             let hit = self
                 .obstacles
