@@ -76,6 +76,9 @@ fn parse_field(s: &str) -> Result<FieldKind, String> {
 struct StallJson {
     at: [f64; 3],
     reason: String,
+    /// The obstacles (indices into the scenario's list) enclosing the start or the goal when
+    /// no D0-clear path exists; empty otherwise.
+    enclosing: Vec<usize>,
 }
 
 /// The mission of a plan in `path.json`.
@@ -162,6 +165,7 @@ pub fn write_plan(
         stall: p.stall.as_ref().map(|st| StallJson {
             at: arr(&st.at),
             reason: st.reason.clone(),
+            enclosing: st.enclosing.clone(),
         }),
         steps: p.metrics.steps,
         length: p.metrics.length,
