@@ -17,7 +17,15 @@ fn both_demo_runs_keep_d0_less_5_cm() {
     // 10 simulated seconds per wall second; thruster control at 50 Hz keeps its 5 commands per
     // 0.2 s of simulated time
     let o = rescue()
-        .args(["demo", "--quiet", "--speedup", "10", "--rate", "50", "--out"])
+        .args([
+            "demo",
+            "--quiet",
+            "--speedup",
+            "10",
+            "--rate",
+            "50",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
@@ -38,12 +46,21 @@ fn both_demo_runs_keep_d0_less_5_cm() {
         let bridge = r["report"]["min_clearance_m"].as_f64().unwrap();
         let boat = r["boat_min_clearance_m"].as_f64().unwrap();
         println!("{run}: min clearance {bridge:.3} m (bridge), {boat:.3} m (boat)");
-        assert!(bridge >= D0 - 0.05, "{run}: bridge saw {bridge} m\n{stdout}");
-        assert!(boat >= D0 - 0.05, "{run}: the boat came to {boat} m\n{stdout}");
+        assert!(
+            bridge >= D0 - 0.05,
+            "{run}: bridge saw {bridge} m\n{stdout}"
+        );
+        assert!(
+            boat >= D0 - 0.05,
+            "{run}: the boat came to {boat} m\n{stdout}"
+        );
     }
     // the mission says where its legs keep D0 + margin and where not
     let m = &json["margin"];
     assert_eq!(m["need_m"].as_f64().unwrap(), D0 + 1.5);
     assert!(m["legs"].as_u64().unwrap() >= 3);
-    assert!(stdout.contains("margin 2.00 m (D0 0.50 + tolerance 1.50)"), "{stdout}");
+    assert!(
+        stdout.contains("margin 2.00 m (D0 0.50 + tolerance 1.50)"),
+        "{stdout}"
+    );
 }

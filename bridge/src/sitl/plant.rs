@@ -166,13 +166,12 @@ impl Follower {
 mod tests {
     use super::*;
 
+    /// Per physics step: the boat's position (m) and speed over ground (m/s).
+    type Log = Vec<([f64; 2], f64)>;
+
     /// Sails `path` from `s` until within 2 m of its end; returns the largest distance from the
-    /// polyline and, per step, (distance along the straight legs to the first corner, speed).
-    fn sail(
-        path: &[[f64; 2]],
-        current: [f64; 2],
-        mut s: VesselState,
-    ) -> Option<(f64, Vec<([f64; 2], f64)>)> {
+    /// polyline and the log.
+    fn sail(path: &[[f64; 2]], current: [f64; 2], mut s: VesselState) -> Option<(f64, Log)> {
         let p = VesselParams::otter();
         let g = autopilot_gains(2.0);
         let mut f = Follower::new(&p, &g, path, 2.0);
