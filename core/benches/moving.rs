@@ -1,14 +1,19 @@
 //! Moving-harbour benchmarks: one re-plan on the paper's scene with three moving vessels
 //! (target ≤ 0.1 ms median) and one closed-loop slot with its re-plan (target ≤ 0.2 ms
-//! median). The states re-planned from are those of a kinematic run of the scene (the boat
-//! flying each plan's first slot), taken in order so the warm start is the one a run sees.
+//! median). The re-plan's states are those of a kinematic run of the scene (the boat flying
+//! each plan's first slot), taken in order so the warm start is the one a run sees; the slot's
+//! are the closed loop's own, one after the other through whole runs (a run that ends starts
+//! again from a copy of its start).
 //! They print figures; they assert nothing. Medians:
 //! `target/criterion/<name>/new/estimates.json`, key `median`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rescue_core::moving::{round_vessel, snapshot, MovingConfig, MovingField, Replanner};
+use rescue_core::moving_run::{MovingRun, MovingRunConfig};
 use rescue_core::scenario::Scenario;
+use rescue_core::traffic::TrafficSpec;
 use rescue_core::traffic::{Traffic, Vec2};
+use rescue_core::vessel::VesselParams;
 
 const PAPER: &str = include_str!("../../scenarios/paper-table2.toml");
 
@@ -69,5 +74,53 @@ fn replan(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, replan);
+/// One closed-loop slot (re-plan, tracking, allocation, fitting, 10 RK4 steps, space-time
+/// clearance) on the same scene, the Otter, the traffic moving; the run is cloned at each of its
+/// slots and one slot is timed from there.
+fn slot(c: &mut Criterion) {
+    let mut sc = Scenario::from_toml_str(PAPER, "scenarios/paper-table2.toml").unwrap();
+    sc.traffic = [
+        ([14.0, 24.0], [0.0, -0.6]),
+        ([38.0, 24.0], [-0.5, 0.0]),
+        ([26.0, 44.0], [0.0, -0.5]),
+    ]
+    .iter()
+    .map(|&(p, v)| TrafficSpec {
+        shape: "vessel".into(),
+        center: [p[0], p[1], 0.0],
+        axes: [1.5, 1.5, 1.0],
+        exponents: [1.0, 1.0, 1.0],
+        velocity: Some(v),
+        waypoints: None,
+        speed: None,
+    })
+    .collect();
+    let cfg = MovingRunConfig::new(sc, VesselParams::otter()).unwrap();
+    let start = MovingRun::new(cfg).unwrap();
+    let mut run = start.clone();
+    let mut slots = 0;
+    while !run.done() && run.sim().time() < 300.0 {
+        run.step_slot(|_, _| {}).unwrap();
+        slots += 1;
+    }
+    let s = run.status();
+    println!(
+        "moving: closed loop on the paper scene with 3 vessels: arrived {} at {:.1} s, least vessel distance {:.2} m, static clearance {:.3} m, {slots} slots",
+        s.arrived, s.time, s.vessel_clearance, s.static_clearance
+    );
+    let mut run = start.clone();
+    c.bench_function(
+        "moving/closed-loop slot with its re-plan, paper scene, 3 vessels",
+        |b| {
+            b.iter(|| {
+                if run.done() || run.sim().time() > 300.0 {
+                    run = start.clone();
+                }
+                run.step_slot(|_, _| {}).unwrap();
+            })
+        },
+    );
+}
+
+criterion_group!(benches, replan, slot);
 criterion_main!(benches);

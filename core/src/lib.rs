@@ -28,6 +28,8 @@
 //!   encounters, space-time clearance.
 //! - [`moving`]: the moving harbour's planner: a flow field that knows the traffic's
 //!   velocities, space-time re-planning every slot, the COLREG starboard alteration.
+//! - [`moving_run`]: a closed-loop rescue in a moving harbour (re-plan every slot, safe
+//!   tracking, space-time contact and clearance).
 //! - [`baselines`]: A* and ant colony planners on an occupancy grid (§5.1).
 #![warn(missing_docs)]
 
@@ -41,6 +43,7 @@ pub mod guidance;
 pub mod harbour;
 pub mod metrics;
 pub mod moving;
+pub mod moving_run;
 pub mod obstacle;
 pub mod planner;
 pub mod safety;

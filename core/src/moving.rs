@@ -426,8 +426,8 @@ pub struct Replan {
     pub points: Vec<Vec2>,
     /// Time of each point from now, s.
     pub times: Vec<f64>,
-    /// A lower bound on each point's clearance from the static obstacles and (at its time) from
-    /// every vessel, m.
+    /// A lower bound on each point's clearance from the static obstacles, m (what the tracking's
+    /// speed schedule slows for; the vessels are the plan's business, not a reason to crawl).
     pub clearance: Vec<f64>,
     /// The least predicted distance to a vessel's hull over the plan, m.
     pub vessel_clearance: f64,
@@ -441,6 +441,8 @@ pub struct Replan {
     pub blocked: bool,
     /// Whether the backbone was planned again for this re-plan.
     pub new_backbone: bool,
+    /// Whether no vessel comes near and the plan is the backbone itself.
+    pub along_backbone: bool,
 }
 
 impl Replan {
@@ -463,6 +465,10 @@ impl Replan {
 #[derive(Clone, Debug, Default, PartialEq)]
 struct Backbone {
     points: Vec<Vec2>,
+    /// Arc length at each point, m.
+    s: Vec<f64>,
+    /// Clearance of each point from the static obstacles, m.
+    clearance: Vec<f64>,
     aim: Vec2,
     reached: bool,
 }
@@ -476,6 +482,8 @@ pub struct Replanner {
     backbone: Option<Backbone>,
     sample: MovingSample,
     near: Vec<usize>,
+    /// Scratch: the normals of the bands the streamline is inside.
+    normals: Vec<Vec3>,
     /// The backbone point nearest the boat at the last re-plan.
     cursor: usize,
     /// Per vessel: the starboard alteration is on.
@@ -493,6 +501,7 @@ impl Replanner {
             backbone: None,
             sample: MovingSample::default(),
             near: Vec::new(),
+            normals: Vec::new(),
             cursor: 0,
             latched: Vec::new(),
             backbones: 0,
@@ -559,6 +568,37 @@ impl Replanner {
             })
             .unwrap_or(0);
         self.cursor = j;
+        let mut near_j = j;
+        if !backbone.points.is_empty() && self.traffic_clear_of(&backbone, j, vessels) {
+            // No vessel comes near the backbone ahead within the horizon: fly the static plan
+            // itself (as the static closed loop does).
+            let end = backbone.points.len();
+            let s0 = backbone.s[j];
+            let k1 = (j..end)
+                .find(|&k| backbone.s[k] - s0 > c * mcfg.horizon)
+                .unwrap_or(end);
+            let from = j.saturating_sub(1);
+            let points = backbone.points[from..k1].to_vec();
+            let times = backbone.s[from..k1]
+                .iter()
+                .map(|&s| ((s - s0) / c).max(0.0))
+                .collect();
+            let clearance = backbone.clearance[from..k1].to_vec();
+            let reaches_aim = backbone.reached && k1 == end;
+            self.backbone = Some(backbone);
+            return Replan {
+                points,
+                times,
+                clearance,
+                vessel_clearance: f64::INFINITY,
+                encounters,
+                speed: c,
+                reaches_aim,
+                blocked: false,
+                new_backbone,
+                along_backbone: true,
+            };
+        }
         let mut p = boat;
         let mut tau = 0.0;
         let mut out = Replan {
@@ -571,6 +611,7 @@ impl Replanner {
             reaches_aim: false,
             blocked: false,
             new_backbone,
+            along_backbone: false,
         };
         let mut stuck = 0;
         let mut sample = std::mem::take(&mut self.sample);
@@ -582,12 +623,16 @@ impl Replanner {
             if tau >= mcfg.horizon {
                 break;
             }
-            // Sub-goal: the first backbone point at least `lookahead` away, past the last one.
+            // Sub-goal: the backbone point `lookahead` m of arc ahead of the point nearest the
+            // streamline (searched forward), so that it stays on the backbone's side of every
+            // obstacle the backbone goes round.
             let last = backbone.points.len().saturating_sub(1);
-            while j < last
-                && (backbone.points[j][0] - p[0]).hypot(backbone.points[j][1] - p[1])
-                    < mcfg.lookahead
+            while near_j < last
+                && dist2(backbone.points[near_j + 1], p) <= dist2(backbone.points[near_j], p)
             {
+                near_j += 1;
+            }
+            while j < last && backbone.s[j] < backbone.s[near_j] + mcfg.lookahead {
                 j += 1;
             }
             let sub = if backbone.points.is_empty() || (j == last && backbone.reached) {
@@ -605,13 +650,29 @@ impl Replanner {
                 &mut sample,
             );
             let clear = point_clearance(&sample);
-            out.clearance.push(clear);
+            out.clearance.push(point_clearance_static(&sample.fixed));
             out.vessel_clearance = sample
                 .vessels
                 .iter()
                 .map(|v| v.distance)
                 .fold(out.vessel_clearance, f64::min);
-            let v = sample.velocity;
+            // Inside a static obstacle's band (the boat's tracking can put a re-plan's start
+            // there) the streamline may slide along it or leave, never approach: re-plans from
+            // inside would otherwise ratchet closer slot after slot.
+            self.normals.clear();
+            self.normals.extend(
+                sample
+                    .fixed
+                    .contributions
+                    .iter()
+                    .filter(|c| c.distance.is_some_and(|d| d < pcfg.d0))
+                    .map(|c| c.away),
+            );
+            let v = if self.normals.is_empty() {
+                sample.velocity
+            } else {
+                crate::flow::no_approach(sample.velocity, &self.normals)
+            };
             let speed = v.norm();
             if tau < 2.0 {
                 out.speed = out.speed.min(speed);
@@ -667,15 +728,47 @@ impl Replanner {
                 Some(shortest_distance_2d(&wl, p, None).distance)
             })
             .fold(f64::INFINITY, f64::min);
-        out.clearance.push(last_static.min(last_vessels));
+        out.clearance.push(last_static);
         out.vessel_clearance = out.vessel_clearance.min(last_vessels);
         while out.clearance.len() < out.points.len() {
-            out.clearance.push(last_static.min(last_vessels));
+            out.clearance.push(last_static);
         }
         out.clearance.truncate(out.points.len());
         self.sample = sample;
         self.backbone = Some(backbone);
         out
+    }
+
+    /// Whether every vessel stays farther than its reach from the backbone ahead of point `j`
+    /// over the horizon (each backbone point at the time the boat would pass it at `C`,
+    /// checked every metre, the vessel's motion between checks bounded by its speed).
+    fn traffic_clear_of(&self, b: &Backbone, j: usize, vessels: &[Vessel]) -> bool {
+        let cfg = &self.field.cfg;
+        let c = self.field.field.config().speed;
+        let s0 = b.s[j];
+        let mut k = j;
+        let mut next = s0;
+        while k < b.points.len() && b.s[k] - s0 <= c * cfg.horizon {
+            if b.s[k] >= next {
+                next = b.s[k] + 1.0;
+                let tau = (b.s[k] - s0) / c;
+                for v in vessels {
+                    let r = v
+                        .hull
+                        .cross_section(0.0)
+                        .map_or(0.0, |w| w.bounding_radius());
+                    let u = velocity_of(v);
+                    let slack = 0.5 + 0.5 * u[0].hypot(u[1]) / c;
+                    let q = v.position_at(tau);
+                    if (q[0] - b.points[k][0]).hypot(q[1] - b.points[k][1]) - r < cfg.reach + slack
+                    {
+                        return false;
+                    }
+                }
+            }
+            k += 1;
+        }
+        true
     }
 
     /// Plans the backbone again when there is none, the aim moved or the boat left it; returns
@@ -692,19 +785,28 @@ impl Replanner {
         let mut f = self.field.field.clone();
         if f.set_goal(Vec3::new(aim[0], aim[1], 0.0)).is_err() {
             self.backbone = Some(Backbone {
-                points: Vec::new(),
                 aim,
-                reached: false,
+                ..Backbone::default()
             });
             return true;
         }
         let plan = crate::planner::plan(&f, Vec3::new(boat[0], boat[1], 0.0));
-        let mut points: Vec<Vec2> = plan.points.iter().map(|q| [q.x, q.y]).collect();
-        if plan.reached {
-            points.push(aim);
+        let mut points3 = plan.points;
+        let goal = Vec3::new(aim[0], aim[1], 0.0);
+        if plan.reached && points3.last().is_some_and(|q| (q - goal).norm() > 1e-9) {
+            points3.push(goal);
+        }
+        let clearance = crate::metrics::point_clearances(&points3, f.obstacles());
+        let points: Vec<Vec2> = points3.iter().map(|q| [q.x, q.y]).collect();
+        let mut s = vec![0.0; points.len()];
+        for k in 1..points.len() {
+            s[k] =
+                s[k - 1] + (points[k][0] - points[k - 1][0]).hypot(points[k][1] - points[k - 1][1]);
         }
         self.backbone = Some(Backbone {
             points,
+            s,
+            clearance,
             aim,
             reached: plan.reached,
         });
@@ -755,6 +857,10 @@ impl Replanner {
         }
         0.0
     }
+}
+
+fn dist2(a: Vec2, b: Vec2) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 fn sub2(a: Vec2, b: Vec2) -> Vec2 {

@@ -272,6 +272,21 @@ pub struct Simulation {
     replans: u64,
     /// Last exact clearance `(position, clearance)` of the contact check (1-Lipschitz bound).
     contact_ref: ([f64; 2], f64),
+    /// Moving harbour ([`Simulation::set_vessels`]): vessels as of `vessels_t0`, moving at
+    /// constant velocity, seen by the contact check and the safety layer (set again every slot
+    /// by their owner, so not serialized).
+    #[serde(skip)]
+    vessels: Vec<crate::traffic::Traffic>,
+    /// Time the vessels were set, s.
+    #[serde(skip)]
+    vessels_t0: f64,
+    /// Moving harbour ([`Simulation::follow_plan`]): a cap on the tracking speed, m/s.
+    #[serde(default)]
+    speed_cap: Option<f64>,
+    /// Moving harbour: the path tracked is made outside ([`Simulation::follow_plan`]), so the
+    /// open-water shortcut along the static flow is off.
+    #[serde(default)]
+    external: bool,
     #[serde(skip)]
     allocator: AllocatorCache,
 }
@@ -339,6 +354,10 @@ impl Simulation {
             safety_interventions: 0,
             replans: 0,
             contact_ref: ([start.x, start.y], f64::NEG_INFINITY),
+            vessels: Vec::new(),
+            vessels_t0: 0.0,
+            speed_cap: None,
+            external: false,
             allocator: AllocatorCache(None),
         };
         let g = sim.goal();
@@ -386,6 +405,64 @@ impl Simulation {
         );
         self.segment = 0;
         self.replans += 1;
+    }
+
+    /// Moving harbour: tracks `points` (a plan made outside, [`crate::moving::Replanner`],
+    /// with each point's `clearance`, m) from now on, heading for `goal`, no faster than
+    /// `speed_cap` (m/s). The simulation's own re-plans (after braking, off the path) still
+    /// plan around the static obstacles until the next call.
+    pub fn follow_plan(
+        &mut self,
+        points: Vec<[f64; 2]>,
+        clearance: Vec<f64>,
+        goal: [f64; 2],
+        reaches_goal: bool,
+        speed_cap: Option<f64>,
+    ) -> Result<(), Error> {
+        check_finite(|| "plan goal x (m)".into(), goal[0])?;
+        check_finite(|| "plan goal y (m)".into(), goal[1])?;
+        if points.len() != clearance.len() {
+            return Err(Error::Invalid {
+                what: "followed plan".into(),
+                message: format!("{} points but {} clearances", points.len(), clearance.len()),
+            });
+        }
+        for (k, q) in points.iter().enumerate() {
+            check_finite(|| format!("plan point {k} x (m)"), q[0])?;
+            check_finite(|| format!("plan point {k} y (m)"), q[1])?;
+        }
+        if goal != self.goal() {
+            self.flow.set_goal(Vec3::new(goal[0], goal[1], 0.0))?;
+            self.arrived = false;
+        }
+        self.track = TrackedPath::new(
+            points,
+            clearance,
+            reaches_goal,
+            &self.sched,
+            &self.config.guidance,
+        );
+        self.segment = 0;
+        self.speed_cap = speed_cap;
+        self.external = true;
+        self.update_arrival();
+        Ok(())
+    }
+
+    /// Moving harbour: the vessels as of now (each at its position, moving at constant
+    /// velocity): contact with one is terminal like contact with an obstacle, and the safety
+    /// layer predicts the stop against them.
+    pub fn set_vessels(&mut self, vessels: Vec<crate::traffic::Traffic>) {
+        self.vessels = vessels;
+        self.vessels_t0 = self.time();
+    }
+
+    /// Distance from `q` to the nearest vessel's hull at time `t`, m (`+∞` without vessels).
+    fn vessel_clearance(&self, q: [f64; 2], t: f64) -> f64 {
+        self.vessels
+            .iter()
+            .map(|v| vessel_distance(v, q, t - self.vessels_t0))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Safety interventions so far.
@@ -517,7 +594,7 @@ impl Simulation {
                 let tau = self.body_force(inputs);
                 let before = self.state;
                 self.state = rk4_step(&self.config.vessel, &self.state, tau, inputs.current, piece);
-                self.check_contact(&before);
+                self.check_contact(&before, piece);
             }
             if completes {
                 self.ticks += 1;
@@ -555,7 +632,8 @@ impl Simulation {
         let p = [self.state.eta[0], self.state.eta[1]];
         self.clearance = self.flow.clearance(&Vec3::new(p[0], p[1], 0.0));
         self.contact_ref = (p, self.clearance);
-        if self.clearance < CONTACT && !self.collided {
+        let vessel = self.vessel_clearance(p, self.time());
+        if self.clearance.min(vessel) < CONTACT && !self.collided {
             // A measured state inside an obstacle (controller only), or the start.
             self.collided = true;
             self.arrived = false;
@@ -567,10 +645,15 @@ impl Simulation {
     /// obstacle it is put back at the surface on the step's segment (bisection to 0.1 mm), at
     /// rest, and `collided` latches; nothing moves it afterwards. The exact clearance is only
     /// computed when the 1-Lipschitz bound from the last exact one cannot exclude contact.
-    fn check_contact(&mut self, before: &VesselState) {
+    /// Vessels ([`Simulation::set_vessels`]) count from the step's time on, moving with it
+    /// (`piece` s long).
+    fn check_contact(&mut self, before: &VesselState, piece: f64) {
         let p = [self.state.eta[0], self.state.eta[1]];
         let (q, c) = self.contact_ref;
-        if c - (p[0] - q[0]).hypot(p[1] - q[1]) > 1e-3 {
+        let t0 = self.time();
+        let vessels_clear =
+            self.vessels.is_empty() || self.vessel_clearance(p, t0 + piece) >= CONTACT;
+        if c - (p[0] - q[0]).hypot(p[1] - q[1]) > 1e-3 && vessels_clear {
             return;
         }
         let at = |t: f64| {
@@ -580,24 +663,36 @@ impl Simulation {
                 0.0,
             )
         };
-        let c = self.flow.clearance(&at(1.0));
-        self.contact_ref = (p, c);
-        if c >= CONTACT {
-            return;
-        }
-        let (mut lo, mut hi) = (0.0, 1.0);
-        if self.flow.clearance(&at(0.0)) < CONTACT {
-            hi = 0.0; // already inside (a start inside is rejected by the scenario's checks)
-        }
-        let len = (p[0] - before.eta[0]).hypot(p[1] - before.eta[1]);
-        while (hi - lo) * len > 1e-4 {
-            let mid = 0.5 * (lo + hi);
-            if self.flow.clearance(&at(mid)) >= 0.0 {
-                lo = mid;
+        let clear = |s: f64| {
+            let x = at(s);
+            let c = self.flow.clearance(&x);
+            if self.vessels.is_empty() {
+                c
             } else {
-                hi = mid;
+                c.min(self.vessel_clearance([x.x, x.y], t0 + s * piece))
             }
-        }
+        };
+        let c = clear(1.0);
+        let lo = (c < CONTACT).then(|| {
+            let (mut lo, mut hi) = (0.0, 1.0);
+            if clear(0.0) < CONTACT {
+                hi = 0.0; // already inside (a start inside is rejected by the scenario's checks)
+            }
+            let len = (p[0] - before.eta[0]).hypot(p[1] - before.eta[1]);
+            while (hi - lo) * len > 1e-4 {
+                let mid = 0.5 * (lo + hi);
+                if clear(mid) >= 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            lo
+        });
+        self.contact_ref = (p, c);
+        let Some(lo) = lo else {
+            return;
+        };
         let rest = at(lo);
         self.state.eta[0] = rest.x;
         self.state.eta[1] = rest.y;
@@ -639,7 +734,8 @@ impl Simulation {
             } else {
                 replan_deviation
             };
-            if pr.cross_track.abs() > limit {
+            // (A path made outside is re-made by its owner every slot.)
+            if pr.cross_track.abs() > limit && !self.external {
                 // Pushed off the path (or, in the flow's open water, drifted onto a neighbouring
                 // streamline): plan again from here rather than steer back across anything.
                 self.plan_from_boat();
@@ -687,11 +783,15 @@ impl Simulation {
             .min((0.5 / kappa.max(1e-9)).max(gg.min_lookahead))
             .min((2.0 * clear).max(gg.min_lookahead));
         let mut speed = u_sched.min(0.25 * om * la);
+        if let Some(cap) = self.speed_cap {
+            speed = speed.min(cap);
+        }
         if self.track.reaches_goal {
             speed = speed.min(cruise * guidance::arrival_ramp(d_goal, gg.arrival_radius).max(0.15));
         }
         let mut course = pr.course - (pr.cross_track / la).atan();
         if gg.law == GuidanceLaw::Flow
+            && !self.external
             && self.clearance > gg.far_clearance
             && clear > gg.far_clearance
         {
@@ -725,7 +825,9 @@ impl Simulation {
 
     /// Whether the predicted stop under the generalized force `tau` enters the safety band
     /// (see [`crate::safety`]): below `band` from an obstacle, or for a boat already inside the
-    /// band, closer than it is now.
+    /// band, closer than it is now. Vessels ([`Simulation::set_vessels`]) count at their
+    /// predicted positions, those the boat is heading towards only (braking cannot help against
+    /// one that closes on a boat that is not: that is the planner's part).
     fn stop_enters_band(&self, tau: [f64; 3], current: [f64; 2]) -> bool {
         let cfg = &self.config;
         let band = cfg.safety.band_fraction * cfg.scenario.planner.d0;
@@ -733,6 +835,23 @@ impl Simulation {
         let need = if c0 > band { band } else { c0 - 1e-3 };
         let mut r = ([self.state.eta[0], self.state.eta[1]], c0);
         let mut enters = false;
+        let (now, boat) = (self.time(), [self.state.eta[0], self.state.eta[1]]);
+        let vb = crate::moving_run::ground_velocity(&self.state);
+        let ahead: Vec<(&crate::traffic::Traffic, f64)> = self
+            .vessels
+            .iter()
+            .filter(|v| {
+                let c = v.position_at(now - self.vessels_t0);
+                (c[0] - boat[0]) * vb[0] + (c[1] - boat[1]) * vb[1] > 0.0
+            })
+            .map(|v| {
+                let d = vessel_distance(v, boat, now - self.vessels_t0);
+                (v, if d > band { band } else { d - 1e-3 })
+            })
+            .collect();
+        let n1 = (cfg.fitting.slot / cfg.safety.step).ceil().max(1.0);
+        let h1 = cfg.fitting.slot / n1;
+        let mut visit = 0.0;
         safety::predict_stop(
             &cfg.vessel,
             &self.cap,
@@ -742,6 +861,21 @@ impl Simulation {
             current,
             cfg.fitting.slot,
             |q| {
+                // The time of this predicted point (one slot in n1 steps, then `step` each).
+                visit += 1.0;
+                let tq = now - self.vessels_t0
+                    + if visit <= n1 {
+                        visit * h1
+                    } else {
+                        cfg.fitting.slot + (visit - n1) * cfg.safety.step
+                    };
+                if ahead
+                    .iter()
+                    .any(|(v, need_v)| vessel_distance(v, q, tq) < *need_v)
+                {
+                    enters = true;
+                    return false;
+                }
                 if r.1 - (q[0] - r.0[0]).hypot(q[1] - r.0[1]) > need {
                     return true;
                 }
@@ -841,6 +975,14 @@ impl Simulation {
                 cross_track: self.cross_track,
             });
         }
+    }
+}
+
+/// Distance from `q` to vessel `v`'s hull `t` s after it was seen, m (negative inside).
+fn vessel_distance(v: &crate::traffic::Traffic, q: [f64; 2], t: f64) -> f64 {
+    match v.waterline_at(t) {
+        Some(wl) => crate::distance::shortest_distance_2d(&wl, q, None).distance,
+        None => f64::INFINITY,
     }
 }
 

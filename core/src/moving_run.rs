@@ -1,0 +1,446 @@
+//! A closed-loop rescue in a moving harbour: the person drifts, the traffic moves, the boat
+//! re-plans every control slot and flies each plan with the safe tracking of [`crate::sim`].
+//!
+//! Every slot `ΔT` (the thrusters' switching interval, 0.2 s by default):
+//! 1. the traffic is seen as it is now, each vessel at its position and velocity (an AIS
+//!    report; or, for the baseline, at rest: [`MovingRunConfig::frozen`]);
+//! 2. the aim is the intercept point with the drifting person ([`crate::traffic::intercept`]
+//!    at the boat's cruise speed: where the boat meets them on a straight run, not where they
+//!    are now), or where they are now ([`Aim::Chase`]), or the scenario's goal without a
+//!    person;
+//! 3. [`Replanner::replan`] plans a space-time streamline from the boat (see
+//!    [`crate::moving`]), and the simulation tracks it ([`Simulation::follow_plan`]: LOS along
+//!    it, the speed schedule, no faster than the plan's own speed), while its safety layer
+//!    predicts the stop against the static obstacles *and* the vessels at their predicted
+//!    positions ([`Simulation::set_vessels`]) and brakes where it would enter `D0/2`;
+//! 4. the slot is integrated in internal steps `dt`; between two steps the boat and each vessel
+//!    move linearly, and their least distance over the step is measured in space-time
+//!    ([`crate::traffic::track_clearance`] where the 1-Lipschitz bound cannot exclude it).
+//!
+//! The run ends when the boat is within the goal tolerance of the person (where they are at
+//! that instant), at the goal without one, or on contact (terminal, as in [`crate::sim`]).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Error;
+use crate::moving::{snapshot, MovingConfig, MovingField, Replan, Replanner};
+use crate::scenario::Scenario;
+use crate::sim::{SimConfig, SimInputs, SimOutputs, Simulation};
+use crate::traffic::{intercept, track_clearance, Encounter, TargetSpec, Traffic, Vec2};
+use crate::vessel::{VesselParams, VesselState};
+
+/// Where the boat heads for a drifting person.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Aim {
+    /// The predicted meeting point (intercept).
+    #[default]
+    Intercept,
+    /// Where the person is now (pure pursuit, the comparison).
+    Chase,
+}
+
+/// Everything that defines a moving-harbour run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MovingRunConfig {
+    /// The closed loop (scenario with `[current]`, `[target]`, `[[traffic]]`; vessel; gains).
+    pub sim: SimConfig,
+    /// The moving planner's settings.
+    pub moving: MovingConfig,
+    /// Intercept or chase.
+    pub aim: Aim,
+    /// The baseline: every re-plan sees the traffic frozen where it is (velocities zero).
+    pub frozen: bool,
+}
+
+impl MovingRunConfig {
+    /// Defaults for a scenario and vessel ([`SimConfig::new`], [`MovingConfig::default`],
+    /// intercept, traffic predicted at constant velocity).
+    pub fn new(scenario: Scenario, vessel: VesselParams) -> Result<Self, Error> {
+        let mut sim = SimConfig::new(scenario, vessel)?;
+        // A drifting person may lead the boat well past the straight distance.
+        sim.time_limit *= 2.0;
+        Ok(Self {
+            sim,
+            moving: MovingConfig::default(),
+            aim: Aim::Intercept,
+            frozen: false,
+        })
+    }
+}
+
+/// The state of a moving-harbour run after a slot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MovingStatus {
+    /// Time, s.
+    pub time: f64,
+    /// The closed loop's outputs (state, thrusts, static clearance, ...).
+    pub sim: SimOutputs,
+    /// The person's position now, if there is one, m.
+    pub target: Option<Vec2>,
+    /// The aim of the last re-plan, m.
+    pub aim: Vec2,
+    /// Each vessel's centre now, m.
+    pub vessels: Vec<Vec2>,
+    /// The encounter with each vessel at the last re-plan.
+    pub encounters: Vec<Encounter>,
+    /// Least distance from the boat to any vessel's hull so far (space-time), m.
+    pub vessel_clearance: f64,
+    /// Least distance from the boat to a static obstacle so far (at the internal steps), m.
+    pub static_clearance: f64,
+    /// The boat reached the person (or the goal).
+    pub arrived: bool,
+    /// The boat touched a vessel.
+    pub vessel_contact: bool,
+    /// The simulation latched a contact (with a static obstacle, or with a vessel: then
+    /// `vessel_contact` is set too).
+    pub collided: bool,
+    /// Re-plans whose streamline could not move on.
+    pub blocked: u64,
+    /// Backbone plans so far.
+    pub backbones: u64,
+}
+
+/// A moving-harbour run (see the module docs): a plain value that can be stepped and copied.
+#[derive(Clone, Debug)]
+pub struct MovingRun {
+    sim: Simulation,
+    replanner: Replanner,
+    traffic: Vec<Traffic>,
+    target: Option<TargetSpec>,
+    current: Vec2,
+    aim_rule: Aim,
+    frozen: bool,
+    d0: f64,
+    tolerance: f64,
+    status: MovingStatus,
+    last: Replan,
+}
+
+impl MovingRun {
+    /// Starts a run at the scenario's start (the simulation's initial plan is replaced by the
+    /// first re-plan).
+    pub fn new(cfg: MovingRunConfig) -> Result<Self, Error> {
+        let scenario = cfg.sim.scenario.clone();
+        let traffic = scenario.traffic()?;
+        let current = scenario.current_velocity();
+        let field = MovingField::new(
+            scenario.superquadrics(),
+            [scenario.goal[0], scenario.goal[1]],
+            &scenario.planner,
+            cfg.moving.clone(),
+        )?;
+        let sim = Simulation::new(cfg.sim)?;
+        let o = sim.outputs();
+        let mut run = Self {
+            sim,
+            replanner: Replanner::new(field),
+            traffic,
+            target: scenario.target.clone(),
+            current,
+            aim_rule: cfg.aim,
+            frozen: cfg.frozen,
+            d0: scenario.planner.d0,
+            tolerance: scenario.planner.goal_tolerance,
+            status: MovingStatus {
+                time: 0.0,
+                target: None,
+                aim: [scenario.goal[0], scenario.goal[1]],
+                vessels: Vec::new(),
+                encounters: Vec::new(),
+                vessel_clearance: f64::INFINITY,
+                static_clearance: o.clearance,
+                arrived: false,
+                vessel_contact: false,
+                collided: false,
+                blocked: 0,
+                backbones: 0,
+                sim: o,
+            },
+            last: Replan::default(),
+        };
+        run.refresh();
+        Ok(run)
+    }
+
+    /// The closed loop inside.
+    pub fn sim(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The traffic, as it moves.
+    pub fn traffic(&self) -> &[Traffic] {
+        &self.traffic
+    }
+
+    /// The person's position at time `t`, if there is one, m.
+    pub fn target_at(&self, t: f64) -> Option<Vec2> {
+        self.target.as_ref().map(|p| p.position_at(self.current, t))
+    }
+
+    /// The status now.
+    pub fn status(&self) -> &MovingStatus {
+        &self.status
+    }
+
+    /// The last re-plan.
+    pub fn last_plan(&self) -> &Replan {
+        &self.last
+    }
+
+    /// Whether the run is over (arrived or in contact).
+    pub fn done(&self) -> bool {
+        self.status.arrived || self.status.collided || self.status.vessel_contact
+    }
+
+    /// One control slot: re-plan, track, integrate (see the module docs). `on_step` sees every
+    /// internal step's `(time, outputs)`.
+    pub fn step_slot(
+        &mut self,
+        mut on_step: impl FnMut(f64, &SimOutputs),
+    ) -> Result<&MovingStatus, Error> {
+        let t = self.sim.time();
+        let state = self.sim.outputs().state;
+        let boat = [state.eta[0], state.eta[1]];
+        let vel = ground_velocity(&state);
+        let aim = self.aim(t, boat);
+        let predicted = snapshot(&self.traffic, t, self.frozen);
+        let plan = self.replanner.replan(boat, vel, aim, &predicted);
+        if !self.done() {
+            let cruise = self.sim.schedule().cruise;
+            let cap = plan.speed.max(0.25 * cruise);
+            let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
+            let mut ends = plan.reaches_aim;
+            if let (true, Some(target)) = (plan.reaches_aim, &self.target) {
+                // A drifting person: the path goes on straight past the meeting point, so the
+                // boat meets them under way instead of stopping where they were going to be
+                // (the next re-plan aims again).
+                let moving = {
+                    let d = target.drift(self.current);
+                    d[0].hypot(d[1]) > 1e-3
+                };
+                let n = points.len();
+                if moving && n >= 2 {
+                    let (a, b) = (points[n - 2], points[n - 1]);
+                    let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+                    let dir = if l > 1e-9 {
+                        [(b[0] - a[0]) / l, (b[1] - a[1]) / l]
+                    } else {
+                        [0.0, 0.0]
+                    };
+                    let ext = 3.0_f64.max(4.0 * self.sim.schedule().horizon(cruise));
+                    for k in 1..=(ext / 0.25).ceil() as usize {
+                        let d = (0.25 * k as f64).min(ext);
+                        let q = [b[0] + dir[0] * d, b[1] + dir[1] * d];
+                        let c = self
+                            .sim
+                            .flow()
+                            .clearance(&crate::Vec3::new(q[0], q[1], 0.0));
+                        if c < self.d0 || l <= 1e-9 {
+                            break;
+                        }
+                        points.push(q);
+                        clearance.push(c);
+                        ends = false;
+                    }
+                }
+            }
+            self.sim
+                .follow_plan(points, clearance, aim, ends, Some(cap))?;
+        }
+        self.sim.set_vessels(predicted);
+        self.status.blocked += u64::from(plan.blocked);
+        self.status.aim = aim;
+        self.status.encounters = plan.encounters.clone();
+        self.last = plan;
+        let inputs = SimInputs {
+            current: self.current,
+            ..SimInputs::default()
+        };
+        let dt = self.sim.config().dt;
+        let slot = self.sim.config().fitting.slot;
+        let n = (slot / dt).round().max(1.0) as usize;
+        let mut prev = (t, boat);
+        for _ in 0..n {
+            let o = self.sim.step(dt, &inputs)?;
+            let now = (self.sim.time(), [o.state.eta[0], o.state.eta[1]]);
+            self.measure(prev, now);
+            self.status.static_clearance = self.status.static_clearance.min(o.clearance);
+            prev = now;
+            on_step(now.0, &o);
+            if self.check_arrival(now.0, now.1) || o.collided {
+                break;
+            }
+        }
+        self.refresh();
+        Ok(&self.status)
+    }
+
+    /// Runs slots until done or `limit` s (the configuration's time limit by default).
+    pub fn run(&mut self, limit: Option<f64>) -> Result<&MovingStatus, Error> {
+        let limit = limit.unwrap_or(self.sim.config().time_limit);
+        while !self.done() && self.sim.time() < limit {
+            self.step_slot(|_, _| {})?;
+        }
+        Ok(&self.status)
+    }
+
+    /// The aim at time `t` from `boat`.
+    fn aim(&self, t: f64, boat: Vec2) -> Vec2 {
+        let Some(target) = &self.target else {
+            let g = self.sim.config().scenario.goal;
+            return [g[0], g[1]];
+        };
+        let now = target.position_at(self.current, t);
+        match self.aim_rule {
+            Aim::Chase => now,
+            Aim::Intercept => {
+                let drift = target.drift(self.current);
+                let speed = self.sim.schedule().cruise;
+                intercept(boat, speed, now, drift).map_or(now, |(_, p)| p)
+            }
+        }
+    }
+
+    /// Space-time clearance of the internal step `a → b` from every vessel (exact where the
+    /// 1-Lipschitz bound comes within 0.5 m of `D0`).
+    fn measure(&mut self, a: (f64, Vec2), b: (f64, Vec2)) {
+        for tr in &self.traffic {
+            let Some(wl) = tr.waterline_at(a.0) else {
+                continue;
+            };
+            let da = crate::distance::shortest_distance_2d(&wl, a.1, None).distance;
+            let mut wb = wl;
+            wb.center = tr.position_at(b.0);
+            let db = crate::distance::shortest_distance_2d(&wb, b.1, None).distance;
+            let (ca, cb) = (wl.center, wb.center);
+            let rel = [
+                (b.1[0] - a.1[0]) - (cb[0] - ca[0]),
+                (b.1[1] - a.1[1]) - (cb[1] - ca[1]),
+            ];
+            let lower = 0.5 * (da + db - rel[0].hypot(rel[1]));
+            let d = if lower >= self.d0 + 0.5 {
+                da.min(db)
+            } else {
+                track_clearance(&[a, b], tr).map_or(da.min(db), |(d, _)| d)
+            };
+            self.status.vessel_clearance = self.status.vessel_clearance.min(d);
+            if d < 0.0 {
+                self.status.vessel_contact = true;
+            }
+        }
+    }
+
+    /// Latches arrival at the person (or the goal).
+    fn check_arrival(&mut self, t: f64, p: Vec2) -> bool {
+        let arrived = match self.target_at(t) {
+            Some(q) => (p[0] - q[0]).hypot(p[1] - q[1]) <= self.tolerance,
+            None => {
+                let g = self.sim.config().scenario.goal;
+                (p[0] - g[0]).hypot(p[1] - g[1]) <= self.tolerance
+            }
+        };
+        if arrived && !self.status.collided && !self.status.vessel_contact {
+            self.status.arrived = true;
+        }
+        self.status.arrived
+    }
+
+    fn refresh(&mut self) {
+        let t = self.sim.time();
+        let o = self.sim.outputs();
+        self.status.time = t;
+        self.status.target = self.target_at(t);
+        self.status.vessels = self.traffic.iter().map(|v| v.position_at(t)).collect();
+        self.status.collided = o.collided;
+        self.status.backbones = self.replanner.backbones;
+        self.status.sim = o;
+    }
+}
+
+/// Velocity over ground `[north, east]` of a state, m/s.
+pub fn ground_velocity(s: &VesselState) -> Vec2 {
+    let (sn, cs) = s.eta[2].sin_cos();
+    [cs * s.nu[0] - sn * s.nu[1], sn * s.nu[0] + cs * s.nu[1]]
+}
+
+/// Random crossing traffic for a scene (the property test's distribution): 1-3 round vessels
+/// (radius 1-2.5 m, speed 0.3-0.9 `C`), each on a straight track that crosses the straight
+/// line from start to goal at 35°-145°, timed to meet the boat there (were it to run straight
+/// at `C`, ± 5 s), and kept `radius + D0 + 0.5 m` clear of every static obstacle while it is
+/// within 15 m of the scene (vessels do not run through piers). Seeded (ChaCha8): the same
+/// traffic on every machine. Fewer vessels where no clear track is found in 60 draws.
+pub fn crossing_traffic(sc: &Scenario, seed: u64) -> Vec<crate::traffic::TrafficSpec> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7AFF_1C00_5EED);
+    let (s, g) = ([sc.start[0], sc.start[1]], [sc.goal[0], sc.goal[1]]);
+    let len = (g[0] - s[0]).hypot(g[1] - s[1]);
+    let e = [(g[0] - s[0]) / len, (g[1] - s[1]) / len];
+    let c = sc.planner.speed;
+    let d0 = sc.planner.d0;
+    let obstacles = sc.superquadrics();
+    let (lo, hi) = bounds(sc);
+    let count = rng.gen_range(1..=3);
+    let mut out = Vec::new();
+    for _ in 0..count {
+        for _ in 0..60 {
+            let f = rng.gen_range(0.25..0.75);
+            let p = [s[0] + f * len * e[0], s[1] + f * len * e[1]];
+            let t_c = (f * len / c + rng.gen_range(-5.0..5.0)).max(0.0);
+            let speed = rng.gen_range(0.3..0.9) * c;
+            let r = rng.gen_range(1.0..2.5);
+            let side = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            let th = side * rng.gen_range(35f64..145.0).to_radians();
+            let (sn, cs) = th.sin_cos();
+            let dir = [cs * e[0] - sn * e[1], sn * e[0] + cs * e[1]];
+            let c0 = [p[0] - dir[0] * speed * t_c, p[1] - dir[1] * speed * t_c];
+            // Not on top of the boat at the start.
+            if (c0[0] - s[0]).hypot(c0[1] - s[1]) < r + 6.0 {
+                continue;
+            }
+            // Clear of the static obstacles while near the scene, over twice the straight run.
+            let horizon = 2.0 * len / c + 30.0;
+            let steps = (speed * horizon / 0.5).ceil() as usize;
+            let clear = (0..=steps).all(|k| {
+                let d = 0.5 * k as f64;
+                let q = [c0[0] + dir[0] * d, c0[1] + dir[1] * d];
+                let near = q[0] > lo[0] - 15.0
+                    && q[0] < hi[0] + 15.0
+                    && q[1] > lo[1] - 15.0
+                    && q[1] < hi[1] + 15.0;
+                !near
+                    || crate::metrics::clearance(
+                        &obstacles,
+                        &crate::Vec3::new(q[0], q[1], 0.0),
+                        &mut Vec::new(),
+                    ) >= r + d0 + 0.5
+            });
+            if !clear {
+                continue;
+            }
+            out.push(crate::traffic::TrafficSpec {
+                shape: format!("vessel {}", out.len()),
+                center: [c0[0], c0[1], 0.0],
+                axes: [r, r, 1.5],
+                exponents: [1.0, 1.0, 1.0],
+                velocity: Some([dir[0] * speed, dir[1] * speed]),
+                waypoints: None,
+                speed: None,
+            });
+            break;
+        }
+    }
+    out
+}
+
+/// The box of the scene's obstacles, start and goal, m.
+fn bounds(sc: &Scenario) -> (Vec2, Vec2) {
+    let mut lo = [sc.start[0].min(sc.goal[0]), sc.start[1].min(sc.goal[1])];
+    let mut hi = [sc.start[0].max(sc.goal[0]), sc.start[1].max(sc.goal[1])];
+    for o in &sc.obstacles {
+        for i in 0..2 {
+            lo[i] = lo[i].min(o.center[i] - o.axes[i]);
+            hi[i] = hi[i].max(o.center[i] + o.axes[i]);
+        }
+    }
+    (lo, hi)
+}
