@@ -13,8 +13,9 @@
 //!    it, the speed schedule, no faster than the plan's own speed), while its safety layer
 //!    predicts the stop against the static obstacles *and* the vessels at their predicted
 //!    positions ([`Simulation::set_vessels`]) and brakes where it would enter `D0/2`;
-//! 4. the slot is integrated in internal steps `dt`; between two steps the boat and each vessel
-//!    move linearly, and their least distance over the step is measured in space-time
+//! 4. the slot is integrated (in internal steps `dt`, contact checked at each); between the
+//!    samples (each internal step near a static obstacle, the slot's ends elsewhere) the boat and
+//!    each vessel move linearly, and their least distance is measured in space-time
 //!    ([`crate::traffic::track_clearance`] where the 1-Lipschitz bound cannot exclude it).
 //!
 //! The run ends when the boat is within the goal tolerance of the person (where they are at
@@ -85,7 +86,8 @@ pub struct MovingStatus {
     pub encounters: Vec<Encounter>,
     /// Least distance from the boat to any vessel's hull so far (space-time), m.
     pub vessel_clearance: f64,
-    /// Least distance from the boat to a static obstacle so far (at the internal steps), m.
+    /// Least distance from the boat to a static obstacle so far (a lower bound over each
+    /// sampled segment from its ends), m.
     pub static_clearance: f64,
     /// The boat reached the person (or the goal).
     pub arrived: bool,
@@ -193,7 +195,7 @@ impl MovingRun {
     }
 
     /// One control slot: re-plan, track, integrate (see the module docs). `on_step` sees every
-    /// internal step's `(time, outputs)`.
+    /// sample `(time, outputs)` (each internal step near a static obstacle, else the slot's end).
     pub fn step_slot(
         &mut self,
         mut on_step: impl FnMut(f64, &SimOutputs),
@@ -256,16 +258,27 @@ impl MovingRun {
             current: self.current,
             ..SimInputs::default()
         };
-        let dt = self.sim.config().dt;
+        // Near a static obstacle the slot is stepped in internal steps `dt` (the flown
+        // clearance is measured on each step's segment); elsewhere in one call (the same
+        // trajectory: steps on the `dt` grid chunk alike), measured on the slot's segment.
         let slot = self.sim.config().fitting.slot;
-        let n = (slot / dt).round().max(1.0) as usize;
-        let mut prev = (t, boat);
-        for _ in 0..n {
-            let o = self.sim.step(dt, &inputs)?;
+        let dt = self.sim.config().dt;
+        let pieces = if self.status.sim.clearance < self.d0 + 1.0 {
+            (slot / dt).round().max(1.0) as usize
+        } else {
+            1
+        };
+        let mut prev = (t, boat, self.status.sim.clearance);
+        for _ in 0..pieces {
+            let o = self.sim.step(slot / pieces as f64, &inputs)?;
             let now = (self.sim.time(), [o.state.eta[0], o.state.eta[1]]);
-            self.measure(prev, now);
-            self.status.static_clearance = self.status.static_clearance.min(o.clearance);
-            prev = now;
+            self.measure((prev.0, prev.1), now);
+            // A lower bound over the segment from its two ends (the clearance is 1-Lipschitz),
+            // as the static closed loop's tests measure it.
+            let seg = (now.1[0] - prev.1[0]).hypot(now.1[1] - prev.1[1]);
+            let flown = (0.5 * (prev.2 + o.clearance - seg)).min(o.clearance);
+            self.status.static_clearance = self.status.static_clearance.min(flown);
+            prev = (now.0, now.1, o.clearance);
             on_step(now.0, &o);
             if self.check_arrival(now.0, now.1) || o.collided {
                 break;

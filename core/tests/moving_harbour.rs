@@ -85,7 +85,6 @@ fn interception_beats_chase_on_a_drifting_person() {
     }
 }
 
-
 /// One arm's figures over the seeds.
 #[derive(Default)]
 struct Arm {
@@ -221,7 +220,6 @@ fn random_crossing_traffic_on_harbour_scenes() {
         ours.worst_static
     );
 }
-
 
 #[test]
 fn paper_scene_with_three_crossing_vessels() {
