@@ -5,6 +5,7 @@ pub mod demo;
 pub mod plan;
 pub mod reproduce;
 pub mod simulate;
+pub mod simulate_moving;
 pub mod sitl;
 
 /// Exit status for bad input (message on stderr, nothing written).

@@ -605,6 +605,9 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };
+    if super::simulate_moving::is_moving(&cfg.scenario) {
+        return super::simulate_moving::run(&args, cfg);
+    }
     let run = match simulate(cfg, args.dt) {
         Ok(r) => r,
         Err(e) => {
