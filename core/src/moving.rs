@@ -443,6 +443,8 @@ pub struct Replan {
     pub new_backbone: bool,
     /// Whether no vessel comes near and the plan is the backbone itself.
     pub along_backbone: bool,
+    /// Along the backbone: the backbone index of the plan's first point.
+    pub backbone_from: Option<usize>,
 }
 
 impl Replan {
@@ -516,6 +518,14 @@ impl Replanner {
     /// The backbone path being followed (empty before the first re-plan).
     pub fn backbone(&self) -> &[Vec2] {
         self.backbone.as_ref().map_or(&[], |b| &b.points)
+    }
+
+    /// The tracking has the boat on the backbone's segment from point `index` (it may have
+    /// turned past a cusp there, so the nearest point is no longer the way on): the next re-plan
+    /// searches from there.
+    pub fn tracked(&mut self, index: usize) {
+        let n = self.backbone.as_ref().map_or(0, |b| b.points.len());
+        self.cursor = self.cursor.max(index.min(n.saturating_sub(1)));
     }
 
     /// Plans from `boat` (moving at `boat_vel` over ground) towards `aim` among `vessels` (as of
@@ -597,6 +607,7 @@ impl Replanner {
                 blocked: false,
                 new_backbone,
                 along_backbone: true,
+                backbone_from: Some(from),
             };
         }
         let mut p = boat;
@@ -612,6 +623,7 @@ impl Replanner {
             blocked: false,
             new_backbone,
             along_backbone: false,
+            backbone_from: None,
         };
         let mut stuck = 0;
         let mut sample = std::mem::take(&mut self.sample);

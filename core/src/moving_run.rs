@@ -284,6 +284,9 @@ impl MovingRun {
                 break;
             }
         }
+        if let Some(from) = self.last.backbone_from {
+            self.replanner.tracked(from + self.sim.segment());
+        }
         self.refresh();
         Ok(&self.status)
     }

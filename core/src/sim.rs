@@ -435,6 +435,13 @@ impl Simulation {
             self.flow.set_goal(Vec3::new(goal[0], goal[1], 0.0))?;
             self.arrived = false;
         }
+        // A plan that goes on along the path being tracked (the same points from some index on:
+        // the static backbone, sliced afresh each slot) keeps the segment the boat is on, so a
+        // cusp it has been turned past stays behind it.
+        let keep = points.first().and_then(|first| {
+            let off = self.track.points.iter().position(|q| q == first)?;
+            self.segment.checked_sub(off)
+        });
         self.track = TrackedPath::new(
             points,
             clearance,
@@ -442,11 +449,16 @@ impl Simulation {
             &self.sched,
             &self.config.guidance,
         );
-        self.segment = 0;
+        self.segment = keep.unwrap_or(0);
         self.speed_cap = speed_cap;
         self.external = true;
         self.update_arrival();
         Ok(())
+    }
+
+    /// The segment of the tracked path the boat is on (points `k`, `k + 1`).
+    pub fn segment(&self) -> usize {
+        self.segment
     }
 
     /// Moving harbour: the vessels as of now (each at its position, moving at constant

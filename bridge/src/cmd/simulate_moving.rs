@@ -269,7 +269,7 @@ fn svg(run: &MovingRun, rows: &[Row]) -> Result<String, String> {
     }
     // Time marks every 10 s on each track.
     let step = (10.0 / run.sim().config().fitting.slot).round().max(1.0) as usize;
-    let mut marks: Vec<(String, Vec3, RGB)> = Vec::new();
+    let mut marks: Vec<(String, Vec3, Rgb)> = Vec::new();
     for r in rows.iter().step_by(step) {
         let label = format!("{:.0} s", r.t);
         marks.push((
@@ -303,7 +303,7 @@ fn svg(run: &MovingRun, rows: &[Row]) -> Result<String, String> {
     plot::top_view(&title, &scenario.superquadrics(), &tracks, &markers)
 }
 
-type RGB = plotters::style::RGBColor;
+type Rgb = plotters::style::RGBColor;
 
 #[derive(Serialize)]
 struct HtmlData<'a> {

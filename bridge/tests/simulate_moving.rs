@@ -1,0 +1,77 @@
+//! `rescue simulate` on the moving-harbour scenarios: the boat reaches the person or the goal
+//! without contact, and the files carry the person's and the traffic's motion.
+
+use std::path::Path;
+
+mod common;
+use common::{rescue, scenario};
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn moving_scenarios_are_flown_and_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, vessels, person) in [
+        ("moving-head-on.toml", 1, false),
+        ("moving-crossing-starboard.toml", 1, false),
+        ("moving-overtaking.toml", 1, false),
+        ("moving-harbour-mouth.toml", 2, true),
+    ] {
+        let out = tmp.path().join(name);
+        let o = rescue()
+            .arg("simulate")
+            .arg(scenario(name))
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{name}: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let s = summary(&out);
+        assert_eq!(s["reached"], true, "{name}");
+        assert_eq!(s["vessel_contact"], false, "{name}");
+        assert_eq!(s["collided"], false, "{name}");
+        assert!(
+            s["min_vessel_distance"].as_f64().unwrap() >= 0.5,
+            "{name}: {s}"
+        );
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header.len(), 11 + 2 * vessels, "{name}: {header:?}");
+        assert_eq!(header[9], "target_x");
+        assert_eq!(header[11], "vessel_0_x");
+        // The traffic moves, and the person drifts (when there is one).
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        let (first, last) = (&rows[0], &rows[rows.len() - 1]);
+        assert_ne!(first[11..13], last[11..13], "{name}: vessel 0 did not move");
+        if person {
+            assert_ne!(
+                first[9..11],
+                last[9..11],
+                "{name}: the person did not drift"
+            );
+        } else {
+            assert_eq!(first[9], "", "{name}");
+        }
+        let html = std::fs::read_to_string(out.join("trajectory.html")).unwrap();
+        assert!(html.contains("type=\"range\""), "{name}: no time slider");
+        // One file, no network: nothing is fetched (the SVG namespace is a name, not a fetch).
+        let fetched = html
+            .replace("http://www.w3.org/2000/svg", "")
+            .contains("http");
+        assert!(!fetched, "{name}: the page refers to the network");
+        let svg = std::fs::read_to_string(out.join("trajectory.svg")).unwrap();
+        assert!(
+            svg.contains("0 s") && svg.contains("10 s"),
+            "{name}: no time marks"
+        );
+    }
+}
