@@ -257,11 +257,24 @@ impl<'a> Streamline<'a> {
     /// halves it while its end would lie inside an obstacle (F < 1).
     fn certify(&mut self, dir: &Vec3, len: f64) -> f64 {
         let field = self.field;
+        let band = field.config().d0;
         // The culled obstacles bound the step by the culling radius: look as far as the step
-        // wants to go (beyond the band) for a better bound.
-        let far = field.far_bound_within(&self.sample, len + field.config().d0, &mut self.near);
-        self.sample.far_bound = far;
+        // wants to go (beyond the band) for a better bound, where the sample's is too short.
+        if len > self.sample.far_bound - band {
+            let far = field.far_bound_within(&self.sample, len + band, &mut self.near);
+            self.sample.far_bound = far;
+        }
         let mut len = len.min(field.safe_step(&self.sample, dir));
+        // No obstacle is nearer than this: a shorter step cannot end inside one.
+        let clear = self
+            .sample
+            .contributions
+            .iter()
+            .filter_map(|c| c.distance)
+            .fold(self.sample.far_bound, f64::min);
+        if len < clear {
+            return len;
+        }
         let near = &mut self.near;
         let mut inside = |x: &Vec3| {
             field.obstacles_near(x, 0.0, near);
@@ -555,7 +568,11 @@ pub fn resample(points: &[Vec3], spacing: f64) -> Vec<Vec3> {
     if spacing <= 0.0 || points.len() < 2 {
         return points.to_vec();
     }
-    let mut out = Vec::with_capacity(points.len());
+    let pieces: f64 = points
+        .windows(2)
+        .map(|w| ((w[1] - w[0]).norm() / spacing).ceil())
+        .sum();
+    let mut out = Vec::with_capacity(pieces as usize + 1);
     out.push(points[0]);
     for w in points.windows(2) {
         let len = (w[1] - w[0]).norm();
