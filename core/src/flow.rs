@@ -333,6 +333,12 @@ impl FlowField {
         }
     }
 
+    /// Whether [`FlowField::obstacles_near`] answers from a spatial index (culling on, more
+    /// than 32 obstacles) rather than with every obstacle.
+    pub fn is_indexed(&self) -> bool {
+        !self.grid.is_empty()
+    }
+
     /// The options.
     pub fn options(&self) -> &FieldOptions {
         &self.options

@@ -58,7 +58,8 @@ pub(crate) enum Search {
 
 /// The lazily classified grid of one scene. Node `(i, j)` (at `origin + cell·(i, j)`) has the
 /// id `i << shift | j`. The obstacles near a node come from the field's own index
-/// ([`FlowField::obstacles_near`]).
+/// ([`FlowField::obstacles_near`]) on a large scene, from buckets of `BUCKET` m built here on a
+/// small one (where the field has no index and would list every obstacle).
 pub(crate) struct GuideGrid<'a> {
     field: &'a FlowField,
     cell: f64,
@@ -76,6 +77,79 @@ pub(crate) struct GuideGrid<'a> {
     hulls: Vec<([f64; 4], Option<Hull>)>,
     /// Scratch for the index's answers.
     near: Vec<usize>,
+    /// The obstacles whose grown waterline box meets each bucket, where the field has no index.
+    buckets: Option<Buckets>,
+}
+
+/// Side of a bucket of the guide's own index, m.
+const BUCKET: f64 = 2.0;
+
+/// Buckets of `BUCKET` m over the grid, each listing the obstacles whose grown waterline box
+/// meets it (`items[start[b]..start[b + 1]]`).
+struct Buckets {
+    origin: [f64; 2],
+    nx: usize,
+    ny: usize,
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Buckets {
+    fn build(field: &FlowField, origin: [f64; 2], extent: [f64; 2]) -> Self {
+        let d0 = field.config().d0;
+        let nx = (extent[0] / BUCKET).ceil() as usize + 1;
+        let ny = (extent[1] / BUCKET).ceil() as usize + 1;
+        let range = |w: &Superellipse, a: usize, n: usize| {
+            let r = w.axes[a] + d0;
+            let lo = ((w.center[a] - r - origin[a]) / BUCKET).floor().max(0.0) as usize;
+            let hi = ((w.center[a] + r - origin[a]) / BUCKET).floor().max(0.0) as usize;
+            lo.min(n - 1)..=hi.min(n - 1)
+        };
+        let waterlines =
+            || (0..field.obstacles().len()).filter_map(|k| field.waterline(k).map(|w| (k, w)));
+        // Two passes: count per bucket, then fill behind the prefix sums.
+        let mut start = vec![0u32; nx * ny + 1];
+        for (_, w) in waterlines() {
+            for i in range(w, 0, nx) {
+                for j in range(w, 1, ny) {
+                    start[i * ny + j + 1] += 1;
+                }
+            }
+        }
+        for b in 0..nx * ny {
+            start[b + 1] += start[b];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0u32; start[nx * ny] as usize];
+        for (k, w) in waterlines() {
+            for i in range(w, 0, nx) {
+                for j in range(w, 1, ny) {
+                    let b = i * ny + j;
+                    items[fill[b] as usize] = k as u32;
+                    fill[b] += 1;
+                }
+            }
+        }
+        Self {
+            origin,
+            nx,
+            ny,
+            start,
+            items,
+        }
+    }
+
+    /// The obstacles listed for the bucket holding `(x, y)`, into `out`.
+    fn near(&self, x: f64, y: f64, out: &mut Vec<usize>) {
+        out.clear();
+        let i = ((x - self.origin[0]) / BUCKET).floor();
+        let j = ((y - self.origin[1]) / BUCKET).floor();
+        if i >= 0.0 && j >= 0.0 && (i as usize) < self.nx && (j as usize) < self.ny {
+            let b = i as usize * self.ny + j as usize;
+            let items = &self.items[self.start[b] as usize..self.start[b + 1] as usize];
+            out.extend(items.iter().map(|&k| k as usize));
+        }
+    }
 }
 
 impl<'a> GuideGrid<'a> {
@@ -123,6 +197,8 @@ impl<'a> GuideGrid<'a> {
             hull: vec![0; n],
             hulls: Vec::new(),
             near: Vec::new(),
+            buckets: (!field.is_indexed())
+                .then(|| Buckets::build(field, origin, [nx as f64 * cell, ny as f64 * cell])),
         }
     }
 
@@ -153,7 +229,10 @@ impl<'a> GuideGrid<'a> {
     fn blocker(&mut self, x: f64, y: f64) -> Option<usize> {
         let mut near = std::mem::take(&mut self.near);
         let field = self.field;
-        field.obstacles_near(&Vec3::new(x, y, 0.0), self.d0, &mut near);
+        match &self.buckets {
+            Some(b) => b.near(x, y, &mut near),
+            None => field.obstacles_near(&Vec3::new(x, y, 0.0), self.d0, &mut near),
+        }
         let d0 = self.d0;
         let found = near.iter().copied().find(|&k| {
             let Some(wl) = field.waterline(k) else {
