@@ -65,10 +65,15 @@ pub struct Follower {
 impl Follower {
     /// Longest step between the followed points, m.
     pub const STEP: f64 = 0.2;
+    /// Length at either end of a leg cut into steps of [`Follower::STEP`], m.
+    pub const END: f64 = 10.0;
+    /// Most points between the two ends of a leg.
+    pub const MIDDLE: f64 = 200.0;
 
     /// Follows the legs through `points` at cruise speed `speed` (m/s) with vessel `p` and
     /// gains `g`: consecutive points closer than 1 cm merged, the legs cut into steps of at most
-    /// [`Follower::STEP`] (the law reads the curvature and the speed limits point by point).
+    /// [`Follower::STEP`] within [`Follower::END`] of their ends (the law reads the curvature
+    /// and the speed limits point by point) and into at most [`Follower::MIDDLE`] steps between.
     pub fn new(p: &VesselParams, g: &GuidanceGains, points: &[[f64; 2]], speed: f64) -> Self {
         let sched = SpeedSchedule::new(p, speed, g.speed_gain, &g.schedule);
         let mut pts: Vec<[f64; 2]> = Vec::with_capacity(points.len());
@@ -81,10 +86,26 @@ impl Follower {
             if d < 0.01 {
                 continue;
             }
-            let n = (d / Self::STEP).ceil() as usize;
-            for k in 1..=n {
-                let t = k as f64 / n as f64;
-                pts.push([l[0] + t * (q[0] - l[0]), l[1] + t * (q[1] - l[1])]);
+            // Steps of STEP within END of either end of the leg, where the curvature and the
+            // speed limits change; between them at most MIDDLE points (a straight stretch has
+            // none of either): a leg thousands of km long stays a few hundred points, not
+            // millions (found by the vehicle fuzz target).
+            let mut push = |a: f64, b: f64, n: usize| {
+                for k in 1..=n {
+                    let t = a + (b - a) * k as f64 / n as f64;
+                    pts.push([l[0] + t * (q[0] - l[0]), l[1] + t * (q[1] - l[1])]);
+                }
+            };
+            if d <= 2.0 * Self::END {
+                push(0.0, 1.0, (d / Self::STEP).ceil() as usize);
+            } else {
+                let (e, n_end) = (Self::END / d, (Self::END / Self::STEP).ceil() as usize);
+                let n_mid = ((d - 2.0 * Self::END) / Self::STEP)
+                    .ceil()
+                    .min(Self::MIDDLE);
+                push(0.0, e, n_end);
+                push(e, 1.0 - e, n_mid as usize);
+                push(1.0 - e, 1.0, n_end);
             }
         }
         let n = pts.len();
@@ -216,6 +237,25 @@ mod tests {
             nu: [1.0, 0.0, 0.0],
         };
         assert!(sail(&[[0.0, 0.0], [60.0, 0.0]], [0.0, 0.2], s).is_some());
+    }
+
+    #[test]
+    fn a_leg_thousands_of_km_long_is_a_few_hundred_points_and_still_followed() {
+        // a mission item on the other side of the world (the vehicle fuzz target's timeout:
+        // 0.2 m steps over it took 15 s and 1.8 GB)
+        let (p, g) = (VesselParams::otter(), autopilot_gains(2.0));
+        let f = Follower::new(&p, &g, &[[0.0, 0.0], [1.0e7, 0.0], [1.0e7, 3.0e6]], 2.0);
+        let n = f.points().len();
+        assert!(n < 1000, "{n} points");
+        // short legs keep their 0.2 m steps
+        let f = Follower::new(&p, &g, &[[0.0, 0.0], [60.0, 0.0]], 2.0);
+        assert_eq!(f.points().len(), 301);
+        // a long leg is flown along its line, the corner at its end still slows the boat
+        let s = VesselState {
+            eta: [0.0, 2.0, 0.0],
+            nu: [0.0; 3],
+        };
+        assert!(sail(&[[0.0, 0.0], [150.0, 0.0]], [0.0; 2], s).is_some());
     }
 
     #[test]
