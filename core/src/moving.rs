@@ -48,6 +48,7 @@ use serde::{Deserialize, Serialize};
 use crate::distance::shortest_distance_2d;
 use crate::error::Error;
 use crate::flow::{FieldOptions, FlowField, FlowMemo, FlowSample, DEFAULT_CULL_RADIUS};
+use crate::guidance::distance_to_polyline;
 use crate::obstacle::Superquadric;
 use crate::scenario::{Mode, PlannerConfig};
 use crate::traffic::{classify, Encounter, EncounterRules, Motion, Traffic, Vec2};
@@ -896,28 +897,6 @@ fn point_clearance(s: &MovingSample) -> f64 {
         .iter()
         .map(|v| v.distance)
         .fold(point_clearance_static(&s.fixed), f64::min)
-}
-
-/// Distance from `p` to a polyline (to its only point, `+∞` when empty), m.
-fn distance_to_polyline(path: &[Vec2], p: Vec2) -> f64 {
-    match path {
-        [] => f64::INFINITY,
-        [a] => (p[0] - a[0]).hypot(p[1] - a[1]),
-        _ => path
-            .windows(2)
-            .map(|w| {
-                let (a, b) = (w[0], w[1]);
-                let d = [b[0] - a[0], b[1] - a[1]];
-                let l2 = d[0] * d[0] + d[1] * d[1];
-                let t = if l2 > 0.0 {
-                    (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                (p[0] - a[0] - t * d[0]).hypot(p[1] - a[1] - t * d[1])
-            })
-            .fold(f64::INFINITY, f64::min),
-    }
 }
 
 #[cfg(test)]
