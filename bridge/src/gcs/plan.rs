@@ -27,7 +27,8 @@ pub struct PlannedPath {
     /// The decimation: the path (the plan's points, the goal appended), its kept points and
     /// legs. Leg `k` (from 1) ends at waypoint `k`, i.e. mission item `k` on ArduPilot.
     pub decimation: Decimation,
-    /// The path the decimation took its points from, m (NED).
+    /// The path the decimation took its points from, m (NED): the plan's points and the goal,
+    /// out-and-back pockets cut off ([`crate::gcs::track::cut_pockets`]).
     pub path: Vec<Vec3>,
     /// Where the margin holds and where it does not.
     pub margin: MarginReport,
@@ -248,8 +249,15 @@ pub fn mission_from_plan(
     if path.last().is_some_and(|p| (p - goal).norm() > 1e-9) {
         path.push(goal);
     }
-    let clearance = |p: &Vec3| field.clearance(p);
     let d0 = scenario.planner.d0;
+    // out-and-back pockets (cusps) cut off by clear chords, as the thruster control's
+    // reference does: no autopilot is sent into a dead end it must turn round in
+    let z = path.first().map_or(0.0, |p| p.z);
+    let flat: Vec<[f64; 2]> = path.iter().map(|p| [p.x, p.y]).collect();
+    let clear: Vec<f64> = path.iter().map(|p| field.clearance(p)).collect();
+    let (flat, _) = crate::gcs::track::cut_pockets(&field, d0, flat, clear);
+    let path: Vec<Vec3> = flat.iter().map(|p| Vec3::new(p[0], p[1], z)).collect();
+    let clearance = |p: &Vec3| field.clearance(p);
     let decimation = decimate(&path, d0 + cfg.margin + ROUNDING_M, d0, cfg, &clearance);
     let margin = margin_report(&field, &path, &decimation, d0, cfg);
     let waypoints = decimation.keep.iter().skip(1).map(|&i| path[i]).collect();
@@ -286,6 +294,45 @@ mod tests {
     use super::*;
 
     const SCENE: &str = include_str!("../../../scenarios/paper-table2.toml");
+
+    /// From where ArduPilot's motorboat is once ready (it drifted to N -7.34 E -0.04 while
+    /// booting) the planned path runs into a dead end at (15.9, 21.7) and back out: the
+    /// mission does not (no two legs turn by more than a right angle, the path it is taken
+    /// from keeps 1 m off the tip and D0 + the cut's margin there), and it is shorter.
+    #[test]
+    fn the_mission_skips_the_planned_paths_dead_end() {
+        let mut s = Scenario::from_toml_str(SCENE, "paper-table2.toml").unwrap();
+        s.start = [-7.34, -0.04, s.start[2]];
+        let p = plan_waypoints(&s, &DecimateConfig::default()).unwrap();
+        let mut w = vec![p.path[0]];
+        w.extend(p.waypoints.iter().copied());
+        for k in 1..w.len() - 1 {
+            let (a, b) = (w[k] - w[k - 1], w[k + 1] - w[k]);
+            let turn = (b.y.atan2(b.x) - a.y.atan2(a.x) + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            assert!(
+                turn.abs() <= std::f64::consts::FRAC_PI_2,
+                "waypoint {k} at ({:.2}, {:.2}) turns {:.0}°",
+                w[k].x,
+                w[k].y,
+                turn.to_degrees()
+            );
+        }
+        // nowhere near the dead end's tip, and the chord that replaced it keeps D0 + margin
+        let tip = Vec3::new(15.93, 21.67, w[0].z);
+        for q in p.path.iter().filter(|q| (**q - tip).norm() < 3.0) {
+            assert!((q - tip).norm() > 1.0, "({:.2}, {:.2})", q.x, q.y);
+            assert!(
+                p.field.clearance(q) >= s.planner.d0 + crate::gcs::track::POCKET_MARGIN - 1e-9,
+                "({:.2}, {:.2})",
+                q.x,
+                q.y
+            );
+        }
+        let mission: f64 = w.windows(2).map(|l| (l[1] - l[0]).norm()).sum();
+        assert!(mission < p.plan.metrics.length - 3.0, "{mission:.1} m");
+    }
 
     #[test]
     fn paper_scene_gives_few_clear_waypoints_ending_at_the_goal() {

@@ -38,6 +38,12 @@
 //! cross-track loop stays slower than the heading loop. Beyond the core's spot-turn heading
 //! error the speed reference is 0 (a boat that cannot turn at rest crawls at `0.3 C`). Off the
 //! path by more than the core's re-plan deviation: plan again from where the boat is.
+//! **Pockets.** The planner's streamline can run into a dead end and back out of it (a cusp:
+//! the boat would stop there and turn on the spot, or, if it cannot turn at rest, back out
+//! stern first). The reference cuts such a pocket off by the straight chord that saves the most
+//! length within [`POCKET_REACH`] m either side of the cusp, keeps the replaced stretch's own
+//! least clearance and `D0 +` [`POCKET_MARGIN`], and turns by no more than a right angle where
+//! it leaves and rejoins the path; a cusp without such a chord stays.
 //!
 //! **Loops.**
 //! - heading: `r_d = clamp(r_ff + k_ψ e_ψ, ±0.7 K_r(u))`, `e_ψ = wrap(ψ_d - ψ)`, `r_ff = U κ`
@@ -70,9 +76,123 @@ pub const PROBE_TIME: f64 = 2.0;
 pub const PROBE_STEER: f64 = 0.4;
 /// Shortest interval of vehicle time the derivatives are taken over, s.
 pub const IDENT_INTERVAL: f64 = 0.15;
+/// A chord replacing an out-and-back pocket starts and ends at most this far from its cusp,
+/// m of arc length.
+pub const POCKET_REACH: f64 = 15.0;
+/// A chord replacing a pocket keeps at least D0 plus this from every obstacle, m.
+pub const POCKET_MARGIN: f64 = 0.05;
 /// The forward throttle is ramped to zero over the last this many m/s below the scenario's
 /// speed.
 pub const SPEED_RAMP: f64 = 0.3;
+
+/// `points` (with their `clearance`, m) with their out-and-back pockets cut off (module docs): around each cusp, from
+/// the last to the first, the stretch from `i` (at most [`POCKET_REACH`] m before it) to
+/// `k` (as far after it) that saves the most length and whose chord keeps the stretch's
+/// own least clearance and at least `d0 +` [`POCKET_MARGIN`] (checked every 5 cm), without
+/// turning by more than a right angle where it leaves and rejoins the path, is replaced
+/// by the chord (points at the path's spacing). A cusp without such a chord stays.
+pub fn cut_pockets(
+    field: &FlowField,
+    d0: f64,
+    mut points: Vec<[f64; 2]>,
+    mut clearance: Vec<f64>,
+) -> (Vec<[f64; 2]>, Vec<f64>) {
+    // the cusps do not depend on the schedule
+    let sched = SpeedSchedule {
+        cruise: 1.0,
+        turn_rate: 1.0,
+        decel: 1.0,
+        lag: 0.0,
+    };
+    let path = TrackedPath::new(
+        points.clone(),
+        clearance.clone(),
+        true,
+        &sched,
+        &GuidanceGains::default(),
+    );
+    let n = points.len();
+    if n < 3 {
+        return (points, clearance);
+    }
+    let spacing = (path.length() / (n - 1) as f64).max(0.02);
+    let stride = ((0.25 / spacing).round() as usize).max(1);
+    let clear = |a: [f64; 2], b: [f64; 2], bar: f64| {
+        let steps = ((b[0] - a[0]).hypot(b[1] - a[1]) / 0.05).ceil().max(1.0) as usize;
+        (0..=steps).all(|m| {
+            let t = m as f64 / steps as f64;
+            let q = Vec3::new(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), 0.0);
+            field.clearance(&q) >= bar
+        })
+    };
+    let dir = |a: [f64; 2], b: [f64; 2]| (b[1] - a[1]).atan2(b[0] - a[0]);
+    let right = std::f64::consts::FRAC_PI_2;
+    let mut upto = n; // points from here on were already replaced or kept
+    for j in (1..n - 1).rev().filter(|&j| path.cusp[j]) {
+        if j >= upto {
+            continue;
+        }
+        let is: Vec<usize> = (0..j)
+            .rev()
+            .step_by(stride)
+            .take_while(|&i| path.s[j] - path.s[i] <= POCKET_REACH)
+            .collect();
+        let ks: Vec<usize> = (j + 1..upto)
+            .step_by(stride)
+            .take_while(|&k| path.s[k] - path.s[j] <= POCKET_REACH)
+            .collect();
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for &i in &is {
+            for &k in &ks {
+                let (a, b) = (points[i], points[k]);
+                let chord = (b[0] - a[0]).hypot(b[1] - a[1]);
+                if chord < 1e-6 {
+                    continue;
+                }
+                let c = dir(a, b);
+                let turn_in = if i > 0 {
+                    wrap_angle(c - dir(path.at(i, path.s[i] - 0.5), a)).abs()
+                } else {
+                    0.0
+                };
+                let turn_out = if k + 1 < n {
+                    wrap_angle(dir(b, path.at(k, path.s[k] + 0.5)) - c).abs()
+                } else {
+                    0.0
+                };
+                if turn_in <= right && turn_out <= right {
+                    pairs.push((path.s[k] - path.s[i] - chord, i, k));
+                }
+            }
+        }
+        pairs.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let found = pairs.into_iter().find(|&(_, i, k)| {
+            let least = clearance[i..=k]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            clear(points[i], points[k], least.max(d0 + POCKET_MARGIN))
+        });
+        if let Some((_, i, k)) = found {
+            let (a, b) = (points[i], points[k]);
+            let m = (((b[0] - a[0]).hypot(b[1] - a[1]) / spacing).ceil() as usize).max(1);
+            let inner: Vec<[f64; 2]> = (1..m)
+                .map(|q| {
+                    let t = q as f64 / m as f64;
+                    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+                })
+                .collect();
+            let inner_clear: Vec<f64> = inner
+                .iter()
+                .map(|q| field.clearance(&Vec3::new(q[0], q[1], 0.0)))
+                .collect();
+            points.splice(i + 1..k, inner);
+            clearance.splice(i + 1..k, inner_clear);
+            upto = i;
+        }
+    }
+    (points, clearance)
+}
 
 /// Recursive least squares with `N` parameters.
 #[derive(Clone, Debug)]
@@ -521,8 +641,14 @@ impl TrackController {
             points.push(goal);
         }
         let clearance = points.iter().map(|q| self.field.clearance(q)).collect();
-        self.track = Some(TrackedPath::new(
+        let (points, clearance) = cut_pockets(
+            &self.field,
+            self.d0,
             points.iter().map(|q| [q.x, q.y]).collect(),
+            clearance,
+        );
+        self.track = Some(TrackedPath::new(
+            points,
             clearance,
             plan.reached,
             &self.sched,
@@ -717,8 +843,9 @@ impl TrackController {
         };
         if self.reversing {
             // out of a cusp stern first, until there is room to turn with way on: a circle of
-            // the smallest turning radius at crawl speed, kept D0 clear
-            let radius = m.yaw_beta / (0.7 * m.yaw_b.max(1e-3));
+            // the turning radius at the steering the mixing headroom always leaves (0.5 of
+            // the 0.7 K_r used), kept D0 clear
+            let radius = m.yaw_beta / (0.35 * m.yaw_b.max(1e-3));
             let room = self.field.clearance(&Vec3::new(pos[0], pos[1], 0.0));
             if room >= 2.0 * radius + self.d0 || d_goal < g.arrival_radius {
                 self.reversing = false;
@@ -772,7 +899,7 @@ impl TrackController {
         }
         // thrusters mixed from both commands saturate: keep |τ| + |σ| within reach, steering
         // first down to half
-        let smax = if f == 0.0 {
+        let smax = if f == 0.0 && m.turns_at_rest() {
             0.5 // turning on the spot: gently, the thrusters' asymmetry pushes the boat on
         } else {
             (1.0 - tau.abs()).max(0.5)
@@ -1027,6 +1154,67 @@ mod tests {
         }
     }
 
+    /// The plan from where ArduPilot's motorboat is when it is ready (it drifted to N -7.34
+    /// E -0.04 while booting) enters a dead-end pocket at (15.9, 21.7) and comes back out of
+    /// it: the reference cuts it off by a chord at least D0 + margin clear, leaving no cusp
+    /// and a shorter path; every point of the reference is checked against the obstacles.
+    #[test]
+    fn the_reference_cuts_an_out_and_back_pocket_off_by_a_clear_chord() {
+        let sc = scenario();
+        let field = FlowField::from_scenario(&sc).unwrap();
+        let mut c =
+            TrackController::new(&sc, ResponseMap::generic(), &VesselParams::otter()).unwrap();
+        let start = [-7.34, -0.04];
+        let plan = planner::plan(&field, Vec3::new(start[0], start[1], 0.0));
+        let raw: Vec<[f64; 2]> = plan.points.iter().map(|q| [q.x, q.y]).collect();
+        let raw_clear: Vec<f64> = plan.points.iter().map(|q| field.clearance(q)).collect();
+        let before = TrackedPath::new(raw, raw_clear, plan.reached, &c.sched, &c.guide);
+        let tip = before
+            .cusp
+            .iter()
+            .position(|&k| k)
+            .expect("the plan has its pocket");
+        let p = before.points[tip];
+        assert!((p[0] - 15.9).hypot(p[1] - 21.7) < 0.5, "cusp at {p:?}");
+        let t0 = std::time::Instant::now();
+        c.plan_from(start);
+        eprintln!("plan + cut: {:.3} s", t0.elapsed().as_secs_f64());
+        let after = c.track.clone().unwrap();
+        assert!(!after.cusp.iter().any(|&k| k), "a cusp is left");
+        assert!(
+            after.length() < before.length() - 5.0,
+            "{:.1} m vs {:.1} m",
+            after.length(),
+            before.length()
+        );
+        let mut least = f64::INFINITY;
+        for w in after.points.windows(2) {
+            for m in 0..=10 {
+                let t = f64::from(m) / 10.0;
+                let q = [
+                    w[0][0] + t * (w[1][0] - w[0][0]),
+                    w[0][1] + t * (w[1][1] - w[0][1]),
+                ];
+                least = least.min(field.clearance(&Vec3::new(q[0], q[1], 0.0)));
+            }
+        }
+        let floor = sc.planner.d0 + POCKET_MARGIN;
+        let planned = before
+            .clearance
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            least >= floor.min(planned) - 1e-3,
+            "reference {least:.3} m, plan {planned:.3} m"
+        );
+        eprintln!(
+            "pocket cut: {:.1} m -> {:.1} m, least clearance {least:.3} m (plan {planned:.3} m)",
+            before.length(),
+            after.length()
+        );
+    }
+
     #[test]
     fn a_boat_that_steers_only_with_way_on_is_identified_as_such() {
         let (_, c) = fly(&ardupilot_like(), [-4.69, 0.55], 0.785, IDENT_TIME + 1.0);
@@ -1045,17 +1233,27 @@ mod tests {
         assert!(c.map().turns_at_rest(), "{:?}", c.map());
     }
 
-    /// Known to fail (see the note of issue 11): a boat that cannot turn at rest meets the
-    /// planned path's cusps (a dead end it must leave the way it came) and cannot stop in the
-    /// drift to turn there; it crawls into the pocket and touches. Run with `--ignored`.
+    /// A boat that cannot turn at rest, in a drift: the planned path's out-and-back pocket
+    /// (a cusp it could leave only stern first) is cut off the reference, and it arrives
+    /// D0 - 0.05 clear, never faster than C through the water.
     #[test]
-    #[ignore]
-    fn a_boat_that_steers_only_with_way_on_arrives_without_contact() {
+    fn a_boat_that_steers_only_with_way_on_arrives_clear_of_d0() {
+        let sc = scenario();
+        let mut worst = f64::INFINITY;
         for (p, psi) in starts(6, 11) {
             let (f, c) = fly(&ardupilot_like(), p, psi, 400.0);
             report(&format!("ardupilot-like from {p:.2?}"), &f, &c);
-            assert!(f.arrived && f.min_clearance > 0.0, "from {p:?}");
+            assert!(f.arrived, "from {p:?}");
+            assert!(
+                f.min_clearance >= sc.planner.d0 - 0.05,
+                "from {p:?}: {:.3} m",
+                f.min_clearance
+            );
+            // over ground: the drift adds to the speed through the water
+            assert!(f.top_speed <= sc.planner.speed + 0.17 + 0.03, "from {p:?}");
+            worst = worst.min(f.min_clearance);
         }
+        eprintln!("ardupilot-like: worst clearance {worst:.3} m over 6 starts");
     }
 
     #[test]
