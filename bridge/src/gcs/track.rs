@@ -78,19 +78,20 @@ pub const PROBE_STEER: f64 = 0.4;
 pub const IDENT_INTERVAL: f64 = 0.15;
 /// A chord replacing an out-and-back pocket starts and ends at most this far from its cusp,
 /// m of arc length.
-pub const POCKET_REACH: f64 = 15.0;
+pub const POCKET_REACH: f64 = 10.0;
 /// A chord replacing a pocket keeps at least D0 plus this from every obstacle, m.
 pub const POCKET_MARGIN: f64 = 0.05;
 /// The forward throttle is ramped to zero over the last this many m/s below the scenario's
 /// speed.
 pub const SPEED_RAMP: f64 = 0.3;
 
-/// `points` (with their `clearance`, m) with their out-and-back pockets cut off (module docs): around each cusp, from
-/// the last to the first, the stretch from `i` (at most [`POCKET_REACH`] m before it) to
-/// `k` (as far after it) that saves the most length and whose chord keeps the stretch's
-/// own least clearance and at least `d0 +` [`POCKET_MARGIN`] (checked every 5 cm), without
-/// turning by more than a right angle where it leaves and rejoins the path, is replaced
-/// by the chord (points at the path's spacing). A cusp without such a chord stays.
+/// `points` (with their `clearance`, m) with their out-and-back pockets cut off (module
+/// docs): around each cusp, from the last to the first, the stretch from `i` (at most
+/// [`POCKET_REACH`] m before it) to `k` (as far after it) that saves the most length and whose
+/// chord keeps the stretch's own least clearance and at least `d0 +` [`POCKET_MARGIN`]
+/// (walked by the 1-Lipschitz bound, steps of at least 5 cm), without turning by more than a
+/// right angle where it leaves and rejoins the path, is replaced by the chord (points at the
+/// path's spacing). A cusp without such a chord stays.
 pub fn cut_pockets(
     field: &FlowField,
     d0: f64,
@@ -116,14 +117,34 @@ pub fn cut_pockets(
         return (points, clearance);
     }
     let spacing = (path.length() / (n - 1) as f64).max(0.02);
-    let stride = ((0.25 / spacing).round() as usize).max(1);
+    let stride = ((0.4 / spacing).round() as usize).max(1);
+    // whether the chord a → b keeps `bar`: its midpoint first (most chords across a pocket's
+    // wall fail there), then walked from `a` in steps of the clearance to spare (clearance is
+    // 1-Lipschitz), at least 5 cm
     let clear = |a: [f64; 2], b: [f64; 2], bar: f64| {
-        let steps = ((b[0] - a[0]).hypot(b[1] - a[1]) / 0.05).ceil().max(1.0) as usize;
-        (0..=steps).all(|m| {
-            let t = m as f64 / steps as f64;
-            let q = Vec3::new(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), 0.0);
-            field.clearance(&q) >= bar
-        })
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let at = |d: f64| {
+            let t = if len > 0.0 { d / len } else { 0.0 };
+            field.clearance(&Vec3::new(
+                a[0] + t * (b[0] - a[0]),
+                a[1] + t * (b[1] - a[1]),
+                0.0,
+            ))
+        };
+        if at(0.5 * len) < bar {
+            return false;
+        }
+        let mut d = 0.0;
+        loop {
+            let c = at(d);
+            if c < bar {
+                return false;
+            }
+            if d >= len {
+                return true;
+            }
+            d = (d + (c - bar).max(0.05)).min(len);
+        }
     };
     let dir = |a: [f64; 2], b: [f64; 2]| (b[1] - a[1]).atan2(b[0] - a[0]);
     let right = std::f64::consts::FRAC_PI_2;
