@@ -16,7 +16,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use serde::{Deserialize, Serialize};
 
-use crate::obstacle::{Superellipse, Superquadric};
+use crate::obstacle::{ipow, Superellipse, Superquadric};
 use crate::Vec3;
 
 /// A foot point on an obstacle's surface.
@@ -576,8 +576,30 @@ fn newton_bracketed(
 /// when the point is not strictly outside or the exponents do not qualify; the caller then
 /// takes the general path.
 fn convex_foot_2d(s: &Superellipse, x: [f64; 2]) -> Option<Foot2> {
+    let (distance, point, normal) = convex_parts(s, x)?;
+    let (qx, qy) = (point.x - s.center[0], point.y - s.center[1]);
+    Some(Foot2 {
+        distance,
+        point,
+        normal,
+        param: (qy / s.axes[1]).atan2(qx / s.axes[0]),
+    })
+}
+
+/// [`shortest_distance_2d`]'s distance and outward normal for a point strictly outside a convex
+/// superellipse other than an ellipse (`d, e ≥ 1`, not both 1), without the foot's parameter
+/// (which only warm-starts the general path); `None` where that path is needed.
+pub fn convex_distance_2d(s: &Superellipse, x: [f64; 2]) -> Option<(f64, Vec3)> {
+    if s.exponents == [1.0, 1.0] {
+        return None;
+    }
+    convex_parts(s, x).map(|(d, _, n)| (d, n))
+}
+
+/// [`convex_foot_2d`]'s distance, foot point and normal.
+fn convex_parts(s: &Superellipse, x: [f64; 2]) -> Option<(f64, Vec3, Vec3)> {
     let [d, e] = s.exponents;
-    if !(d >= 1.0 && e >= 1.0) || s.value(x[0], x[1]) <= 1.0 {
+    if !(d >= 1.0 && e >= 1.0) {
         return None;
     }
     let (mx, my) = (2.0 * d, 2.0 * e);
@@ -588,6 +610,93 @@ fn convex_foot_2d(s: &Superellipse, x: [f64; 2]) -> Option<Foot2> {
     ];
     let p = [dx.abs(), dy.abs()];
     let [a, b] = s.axes;
+    // Beyond a face the point is outside; elsewhere F decides.
+    if !(p[0] > a || p[1] > b) && !(s.value(x[0], x[1]) > 1.0) {
+        return None;
+    }
+    let (qx, qy) = match polynomial_foot(a, b, mx, my, p) {
+        Some(q) => q,
+        None => piecewise_foot(a, b, mx, my, p)?,
+    };
+    let (ex, ey) = (p[0] - qx, p[1] - qy);
+    let dist = (ex * ex + ey * ey).sqrt();
+    if dist.is_nan() || dist <= 1e-12 {
+        return None;
+    }
+    let (qx, qy) = (sign[0] * qx, sign[1] * qy);
+    Some((
+        dist,
+        Vec3::new(s.center[0] + qx, s.center[1] + qy, 0.0),
+        Vec3::new(sign[0] * ex / dist, sign[1] * ey / dist, 0.0),
+    ))
+}
+
+/// The foot `(a s, b t)` in the first quadrant of `s^mx + t^my = 1` nearest to `p` (outside,
+/// `p ≥ 0`) for integer exponents (`2d, 2e` whole numbers, the boxes of Table 1 among them): a
+/// Newton iteration on the two foot conditions themselves, the outline `g(s, t) = 0` and
+/// `(p - Q) × ∇g = 0`, which are polynomials (no powers with real exponents, no roots), from
+/// the point's projection on the face it lies beyond (or its scaled position pulled into the
+/// unit square). `None` when the exponents are not whole numbers, or when the iteration does
+/// not settle on a foot with the normal pointing at `p`: the piecewise path decides then.
+///
+/// In the quadrant the outward normal sweeps monotonically from `+x` to `+y`, so one foot has
+/// the normal pointing at an outside point; the iteration finds it or gives up.
+fn polynomial_foot(a: f64, b: f64, mx: f64, my: f64, p: [f64; 2]) -> Option<(f64, f64)> {
+    let whole = |m: f64| (2.0..=64.0).contains(&m) && m.fract() == 0.0;
+    if !(whole(mx) && whole(my)) {
+        return None;
+    }
+    let (nx, ny) = (mx as u32, my as u32);
+    let (sx, sy) = (p[0] / a, p[1] / b);
+    let (mut s, mut t) = if sx >= 1.0 && sy < 1.0 {
+        (1.0, sy)
+    } else if sy >= 1.0 && sx < 1.0 {
+        (sx, 1.0)
+    } else {
+        let k = sx.max(sy);
+        (sx / k, sy / k)
+    };
+    for _ in 0..40 {
+        let (sp, tp) = (ipow(s, nx - 2), ipow(t, ny - 2));
+        // g and its derivatives: g_s = mx s^(mx-1), g_ss = mx (mx-1) s^(mx-2), likewise in t.
+        let g = sp * s * s + tp * t * t - 1.0;
+        let (gs, gt) = (mx * sp * s, my * tp * t);
+        let (gss, gtt) = (mx * (mx - 1.0) * sp, my * (my - 1.0) * tp);
+        let (ex, ey) = (p[0] - a * s, p[1] - b * t);
+        // h = (p - Q) × n with n = (g_s / a, g_t / b) ∝ ∇g in metres.
+        let (nxv, nyv) = (gs / a, gt / b);
+        let h = ex * nyv - ey * nxv;
+        let hs = -a * nyv - ey * gss / a;
+        let ht = ex * gtt / b + b * nxv;
+        let det = gs * ht - gt * hs;
+        if !(det.is_finite() && det != 0.0) {
+            return None;
+        }
+        let ds = (gt * h - g * ht) / det;
+        let dt = (g * hs - gs * h) / det;
+        let (ns, nt) = ((s + ds).clamp(0.0, 1.0), (t + dt).clamp(0.0, 1.0));
+        let moved = (ns - s).abs() + (nt - t).abs();
+        (s, t) = (ns, nt);
+        if moved < 1e-13 {
+            let (sp, tp) = (ipow(s, nx - 2), ipow(t, ny - 2));
+            let g = sp * s * s + tp * t * t - 1.0;
+            let (nxv, nyv) = (mx * sp * s / a, my * tp * t / b);
+            let (ex, ey) = (p[0] - a * s, p[1] - b * t);
+            let (nn, en) = (nxv * nxv + nyv * nyv, ex * ex + ey * ey);
+            // On the outline, the normal along p - Q (the sine of the angle between them ≈ 0,
+            // the cosine positive).
+            let on = g.abs() < 1e-12;
+            let cross = ex * nyv - ey * nxv;
+            let along = cross * cross <= 1e-18 * nn * en && ex * nxv + ey * nyv > 0.0;
+            return (on && along).then_some((a * s, b * t));
+        }
+    }
+    None
+}
+
+/// [`convex_foot_2d`]'s general path: the two graph pieces of the quadrant ([`Piece`]), the foot
+/// in the quadrant's local metres.
+fn piecewise_foot(a: f64, b: f64, mx: f64, my: f64, p: [f64; 2]) -> Option<(f64, f64)> {
     // The scaled diagonal meets the outline at u = v = t with t^mx + t^my = 1: the radius of
     // the direction (1, 1).
     let t = radial(&[1.0, 1.0], &[mx, my]);
@@ -634,19 +743,8 @@ fn convex_foot_2d(s: &Superellipse, x: [f64; 2]) -> Option<Foot2> {
     // The foot in the quadrant's local metres, in the piece's own axes, then back.
     let (fx, fy) = (piece.a * piece.u(v), piece.b * v);
     let transposed = swapped != on_second;
-    let (qx, qy) = if transposed { (fy, fx) } else { (fx, fy) };
-    let (ex, ey) = (p[0] - qx, p[1] - qy);
-    let dist = (ex * ex + ey * ey).sqrt();
-    if dist.is_nan() || dist <= 1e-12 || !f.is_finite() {
-        return None;
-    }
-    let (qx, qy) = (sign[0] * qx, sign[1] * qy);
-    Some(Foot2 {
-        distance: dist,
-        point: Vec3::new(s.center[0] + qx, s.center[1] + qy, 0.0),
-        normal: Vec3::new(sign[0] * ex / dist, sign[1] * ey / dist, 0.0),
-        param: (qy / b).atan2(qx / a),
-    })
+    f.is_finite()
+        .then_some(if transposed { (fy, fx) } else { (fx, fy) })
 }
 
 /// Shortest distance from `(x, y)` to a horizontal superellipse, with its foot point.
@@ -1064,6 +1162,59 @@ pub(crate) mod tests {
             let warm = shortest_distance_2d(&s, x, Some(foot.param + 0.3));
             proptest::prop_assert!((warm.distance - foot.distance).abs() < 1e-9);
         }
+    }
+
+    /// The polynomial Newton path of whole-number exponents against the piecewise one, on
+    /// shapes from squat to pier-like, exponents 2 to 24 (mixed too), points from 1e-5 m to 8 m
+    /// outside in every direction: the same distance to 1e-9 m wherever it answers, and it
+    /// answers nearly everywhere.
+    #[test]
+    fn polynomial_foot_agrees_with_the_pieces() {
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut answered, mut total, mut worst) = (0, 0, 0.0f64);
+        for _ in 0..400 {
+            let a = 0.2 + 6.0 * rnd();
+            let b = if rnd() < 0.3 { a } else { 0.2 + 6.0 * rnd() };
+            let mx = (2.0 + (23.0 * rnd()).floor()).min(24.0);
+            let my = if rnd() < 0.5 {
+                mx
+            } else {
+                (2.0 + (23.0 * rnd()).floor()).min(24.0)
+            };
+            for _ in 0..100 {
+                // A point `gap` outside along a random direction from the centre.
+                let th = 2.0 * PI * rnd();
+                let gap = 10f64.powf(-5.0 + 6.0 * rnd()).min(8.0);
+                let (c, sn) = (th.cos(), th.sin());
+                let w = [c.abs(), sn.abs()];
+                let r = radial(&[w[0] / a, w[1] / b], &[mx, my]);
+                let p = [(r + gap) * w[0], (r + gap) * w[1]];
+                total += 1;
+                let Some((qx, qy)) = polynomial_foot(a, b, mx, my, p) else {
+                    continue;
+                };
+                answered += 1;
+                let (px, py) = piecewise_foot(a, b, mx, my, p).expect("outside");
+                let d_fast = (p[0] - qx).hypot(p[1] - qy);
+                let d_pieces = (p[0] - px).hypot(p[1] - py);
+                worst = worst.max((d_fast - d_pieces).abs());
+                assert!(
+                    (d_fast - d_pieces).abs() < 1e-9,
+                    "a {a} b {b} m ({mx}, {my}) p {p:?}: {d_fast} vs {d_pieces}"
+                );
+            }
+        }
+        assert!(
+            answered * 100 >= 99 * total,
+            "answered {answered} of {total}"
+        );
+        eprintln!("polynomial foot: answered {answered} of {total}, worst {worst:e} m");
     }
 
     #[test]

@@ -21,7 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::distance::{shortest_distance, shortest_distance_2d};
+use crate::distance::{convex_distance_2d, shortest_distance, shortest_distance_2d};
 use crate::error::Error;
 use crate::obstacle::{Superellipse, Superquadric};
 use crate::scenario::{FieldKind, Mode, PlannerConfig, Scenario};
@@ -713,6 +713,12 @@ impl FlowField {
     fn exact_distance(&self, k: usize, p: &Vec3, memo: &mut ObstacleMemo) -> Option<(f64, Vec3)> {
         if self.cfg.mode == Mode::Surface {
             let wl = self.waterlines[k].as_ref()?;
+            if let Some((d, n)) = convex_distance_2d(wl, [p.x, p.y]) {
+                // Outside a convex waterline no warm start is used (nor kept: a later general
+                // search starts from its own scan).
+                memo.warm = None;
+                return Some((d, n));
+            }
             let f = shortest_distance_2d(wl, [p.x, p.y], memo.warm.map(|w| w[0]));
             memo.warm = Some([f.param, 0.0]);
             Some((f.distance, f.normal))

@@ -77,6 +77,11 @@ pub(crate) struct GuideGrid<'a> {
     hulls: Vec<([f64; 4], Option<Hull>)>,
     /// Scratch for the index's answers.
     near: Vec<usize>,
+    /// Per 8 × 8 tile of nodes (as in `state`): 0 before its candidates were looked up, else
+    /// their place in `lists` plus one.
+    tile_lists: Vec<u32>,
+    /// The candidate obstacles of each tile looked up.
+    lists: Vec<Vec<u32>>,
     /// The obstacles whose grown waterline box meets each bucket, where the field has no index.
     buckets: Option<Buckets>,
 }
@@ -197,6 +202,8 @@ impl<'a> GuideGrid<'a> {
             hull: vec![0; n],
             hulls: Vec::new(),
             near: Vec::new(),
+            tile_lists: Vec::new(),
+            lists: Vec::new(),
             buckets: (!field.is_indexed())
                 .then(|| Buckets::build(field, origin, [nx as f64 * cell, ny as f64 * cell])),
         }
@@ -225,13 +232,43 @@ impl<'a> GuideGrid<'a> {
         (n >> self.shift, n & ((1 << self.shift) - 1))
     }
 
-    /// The obstacle whose grown waterline holds `(x, y)`, if any.
-    fn blocker(&mut self, x: f64, y: f64) -> Option<usize> {
+    /// The obstacles that may block some node of node `n`'s 8 × 8 tile (the field's index
+    /// asked once a tile, for the box of the tile's nodes widened by `D0`), into `out`.
+    fn tile_candidates(&mut self, n: usize, out: &mut Vec<usize>) {
+        let (t, _) = self.state.at(n);
+        if self.tile_lists.len() <= t {
+            self.tile_lists.resize(t + 1, 0);
+        }
+        if self.tile_lists[t] == 0 {
+            let (i, j) = self.ij(n);
+            // The tile's nodes span 7 cells from its first; its centre is 3.5 cells in.
+            let centre = Vec3::new(
+                self.origin[0] + ((i & !7) as f64 + 3.5) * self.cell,
+                self.origin[1] + ((j & !7) as f64 + 3.5) * self.cell,
+                0.0,
+            );
+            self.field
+                .obstacles_near(&centre, 3.5 * self.cell + self.d0, out);
+            self.lists.push(out.iter().map(|&k| k as u32).collect());
+            self.tile_lists[t] = self.lists.len() as u32;
+        } else {
+            out.clear();
+            out.extend(
+                self.lists[self.tile_lists[t] as usize - 1]
+                    .iter()
+                    .map(|&k| k as usize),
+            );
+        }
+    }
+
+    /// The obstacle whose grown waterline holds node `n`, if any.
+    fn blocker(&mut self, n: usize) -> Option<usize> {
+        let [x, y] = self.position(n);
         let mut near = std::mem::take(&mut self.near);
         let field = self.field;
         match &self.buckets {
             Some(b) => b.near(x, y, &mut near),
-            None => field.obstacles_near(&Vec3::new(x, y, 0.0), self.d0, &mut near),
+            None => self.tile_candidates(n, &mut near),
         }
         let d0 = self.d0;
         let found = near.iter().copied().find(|&k| {
@@ -279,8 +316,7 @@ impl<'a> GuideGrid<'a> {
     fn free(&mut self, n: usize) -> bool {
         let mut state = self.state.get(n);
         if state == UNKNOWN {
-            let [x, y] = self.position(n);
-            state = if self.blocker(x, y).is_some() {
+            state = if self.blocker(n).is_some() {
                 BLOCKED
             } else {
                 FREE
@@ -410,7 +446,10 @@ impl<'a> GuideGrid<'a> {
         within: f64,
         budget: usize,
     ) -> Option<Vec<Vec3>> {
-        let mut side = Side::new(*to, self.nx, self.shift);
+        let mut side = Side {
+            weight: LOCAL_WEIGHT,
+            ..Side::new(*to, self.nx, self.shift)
+        };
         for n in self.seeds(from) {
             let h = self.heuristic(n, to);
             side.push(n, 0.0, h, None);
@@ -490,8 +529,7 @@ impl<'a> GuideGrid<'a> {
                 }
                 let m = self.node(a as usize, b as usize);
                 if !self.free(m) {
-                    let [x, y] = self.position(m);
-                    if let Some(k) = self.blocker(x, y) {
+                    if let Some(k) = self.blocker(m) {
                         obstacles.push(k);
                     }
                 }
@@ -548,6 +586,8 @@ struct Node {
 /// One end of the bidirectional search.
 struct Side {
     towards: Vec3,
+    /// The heuristic's weight (the search is `weight`-admissible).
+    weight: f64,
     open: BinaryHeap<Entry>,
     node: Tiled<Node>,
     /// The nodes seen, in order.
@@ -558,6 +598,7 @@ impl Side {
     fn new(towards: Vec3, nx: usize, shift: u32) -> Self {
         Self {
             towards,
+            weight: WEIGHT,
             open: BinaryHeap::new(),
             node: Tiled::new(nx, shift, Node::default()),
             seen: Vec::new(),
@@ -587,7 +628,7 @@ impl Side {
             g: g as f32,
             link: parent.map_or(ROOT, |p| p as u32 + 1),
         };
-        self.open.push(entry(g + WEIGHT * h, n));
+        self.open.push(entry(g + self.weight * h, n));
     }
 
     /// The next node to expand (closed now), `None` when the side has run out.
@@ -766,6 +807,11 @@ impl Hull {
 /// Weight of the heuristic (weighted A*: a path at most this much longer than the shortest on
 /// the grid, for far fewer expansions; the search stays exhaustive where there is none).
 const WEIGHT: f64 = 2.0;
+
+/// Weight of the heuristic in a local escape: it looks for any way out of a pocket, not the
+/// shortest, so it leans on the heuristic more (fewer expansions; measured on the Table 1
+/// scenes, whose paths it also shortened).
+const LOCAL_WEIGHT: f64 = 5.0;
 
 #[cfg(test)]
 mod tests {

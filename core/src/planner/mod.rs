@@ -34,8 +34,10 @@
 //!
 //! **Local escape first.** Most catches are a pocket the flow ran into, not a maze: before the
 //! global search the guide tries (up to [`MAX_LOCAL`] times a plan) a one-sided search on the
-//! coarse grid from where the streamline is, which stops at the first node `LOCAL_GAIN` nearer
-//! the goal than the streamline has ever come, within `LOCAL_BUDGET` expansions. Its path is
+//! coarse grid from where the streamline is, which stops at the first node `LOCAL_GAIN · D0`
+//! nearer the goal than the streamline has ever come, within `LOCAL_BUDGET` expansions (a
+//! weighted A* leaning harder on its heuristic than the global search: any way out will do).
+//! Its path is
 //! followed like the global one; at its end the flow heads for the goal again. It costs the
 //! pocket, not the way to the goal. It changes nothing about completeness: when it finds no such
 //! node (budget spent, region exhausted), when its limit is used up, or when the streamline is
@@ -141,8 +143,10 @@ const MAX_GUIDES: usize = 12;
 /// Most local escapes in one plan (then only the global search guides).
 pub const MAX_LOCAL: usize = 4;
 
-/// A local escape ends this much nearer the goal than the streamline has come, m.
-const LOCAL_GAIN: f64 = 3.0;
+/// A local escape ends this many `D0` nearer the goal than the streamline has come (3 m at the
+/// harbour scenes' 0.5 m, 1.5 m at Table 1's 0.25 m: a pocket is measured in safety distances;
+/// 3 m on Table 1 cost a fifth more on its 200-node scenes and made the paths no shorter).
+const LOCAL_GAIN: f64 = 6.0;
 
 /// Most nodes a local escape expands before the global search takes over.
 const LOCAL_BUDGET: usize = 400;
@@ -323,14 +327,14 @@ impl<'a> Streamline<'a> {
             self.fine_only = true;
         }
         if !self.fine_only && self.locals < MAX_LOCAL {
-            // First a local escape on the coarse grid: out of the pocket to a node LOCAL_GAIN
+            // First a local escape on the coarse grid: out of the pocket to a node LOCAL_GAIN D0
             // nearer the goal than the streamline has been.
             self.locals += 1;
             if !self.grids[0].as_ref().is_some_and(|g| g.covers(&flat)) {
                 self.grids[0] = Some(GuideGrid::new(self.field, COARSE_CELL, &[flat, self.goal]));
             }
             let grid = self.grids[0].as_mut().expect("built above");
-            let within = self.best_goal - LOCAL_GAIN;
+            let within = self.best_goal - LOCAL_GAIN * self.field.config().d0;
             if within > 0.0 {
                 if let Some(path) = grid.escape(&flat, &self.goal, within, LOCAL_BUDGET) {
                     self.guide = Some(Follow {
@@ -495,7 +499,7 @@ impl StepControl {
             None => len = ds,
             Some((prev, prev_len)) => {
                 len = len.min(2.0 * prev_len.max(ds));
-                let turn = prev.dot(dir).clamp(-1.0, 1.0).acos();
+                let turn = angle_between(&prev, dir);
                 if turn > 1e-9 {
                     // Curvature κ = turn / previous length; a step of TURN/κ turns by TURN.
                     len = len.min(TURN * prev_len / turn);
@@ -509,6 +513,21 @@ impl StepControl {
         if len > 0.0 {
             self.previous = Some((dir, len));
         }
+    }
+}
+
+/// The angle between two unit vectors, rad: `2 asin(c/2)` of their chord `c`, by its series
+/// where the angle is small (the common case, a step's turn; within 1e-12 rad), else by `acos`.
+fn angle_between(a: &Vec3, b: &Vec3) -> f64 {
+    let c2 = (a - b).norm_squared();
+    if c2 < 0.01 {
+        // 2 asin(c/2) = c (1 + c²/24 + 3c⁴/640 + 5c⁶/7168 + 35c⁸/294912 + …), c < 0.1.
+        let c = c2.sqrt();
+        c * (1.0
+            + c2 * (1.0 / 24.0
+                + c2 * (3.0 / 640.0 + c2 * (5.0 / 7168.0 + c2 * (35.0 / 294_912.0)))))
+    } else {
+        a.dot(b).clamp(-1.0, 1.0).acos()
     }
 }
 
@@ -649,6 +668,23 @@ mod tests {
             ..PlannerConfig::default()
         };
         FlowField::new(obs, goal, &cfg).unwrap()
+    }
+
+    #[test]
+    fn angle_between_matches_acos() {
+        for k in 0..2000 {
+            let t = 3.2 * f64::from(k) / 2000.0;
+            let (a, b) = (Vec3::new(1.0, 0.0, 0.0), Vec3::new(t.cos(), t.sin(), 0.0));
+            let want = a.dot(&b).clamp(-1.0, 1.0).acos();
+            // acos itself is only good to ~1e-8 near 0 (its slope is unbounded there): compare
+            // with the angle put in.
+            let got = angle_between(&a, &b);
+            let angle = t.min(2.0 * std::f64::consts::PI - t);
+            assert!((got - angle).abs() < 1e-7, "{t}: {got} vs {want}");
+            if t < 0.1 {
+                assert!((got - t).abs() < 1e-14, "{t}: {got}");
+            }
+        }
     }
 
     #[test]
