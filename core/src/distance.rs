@@ -611,7 +611,8 @@ fn convex_parts(s: &Superellipse, x: [f64; 2]) -> Option<(f64, Vec3, Vec3)> {
     let p = [dx.abs(), dy.abs()];
     let [a, b] = s.axes;
     // Beyond a face the point is outside; elsewhere F decides.
-    if !(p[0] > a || p[1] > b) && !(s.value(x[0], x[1]) > 1.0) {
+    let outside = p[0] > a || p[1] > b || s.value(x[0], x[1]) > 1.0;
+    if !outside {
         return None;
     }
     let (qx, qy) = match polynomial_foot(a, b, mx, my, p) {
