@@ -3,6 +3,8 @@
 //! The `rescue` command, the MAVLink bridge and the SITL-style boat simulator.
 //!
 //! # Layout
+//! - [`ais`]: AIS over MAVLink (AIS_VESSEL as an ArduPilot forwards it; AIS-SART; reporting
+//!   intervals).
 //! - [`cmd`]: one module per `rescue` subcommand (`plan`, `simulate`, `sitl`, `bridge`, `demo`,
 //!   `reproduce`), each with its clap `Args` and a `run` returning the process exit code.
 //! - [`gcs`]: the ground-station side of the bridge: mission upload, commands, waypoints,
@@ -16,6 +18,7 @@
 //! - [`reproduce`]: the paper's evaluation (Table 1, Figures 2-12) behind `rescue reproduce`.
 #![warn(missing_docs)]
 
+pub mod ais;
 pub mod cmd;
 pub mod gcs;
 pub mod geo;

@@ -25,6 +25,7 @@ use rescue_core::vessel::VesselParams;
 use crate::geo::Geodetic;
 use crate::link::{Link, LinkOptions};
 use crate::sitl::boot::BootConfig;
+use crate::sitl::harbour::Harbour;
 use crate::sitl::json_physics::{self, JsonPhysics};
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
@@ -189,6 +190,11 @@ pub fn run(args: Args) -> ExitCode {
     };
     if let Some(s) = &scenario {
         vehicle.set_obstacles(Box::new(Superquadrics(s.superquadrics())));
+        match Harbour::from_scenario(s) {
+            Ok(Some(h)) => vehicle.set_harbour(h),
+            Ok(None) => {}
+            Err(e) => return bad_input(e),
+        }
     }
 
     let runtime = match tokio::runtime::Builder::new_multi_thread()
@@ -259,8 +265,16 @@ pub fn run(args: Args) -> ExitCode {
         };
         let summary =
             server::serve(vehicle, links, incoming, opts, interrupted(), args.sysid, 1).await;
+        let harbour = summary.harbour.map_or(String::new(), |h| {
+            let m = |v: Option<f64>| v.map_or("-".into(), |d| format!("{d:.2} m"));
+            format!(
+                ", least distance to a vessel {}, to the person (or goal) {}",
+                m(h.min_vessel_clearance),
+                m(h.min_target_distance)
+            )
+        });
         println!(
-            "summary: sim {:.1} s, at N {:.1} E {:.1}, travelled {:.1} m, collision {}, \
+            "summary: sim {:.1} s, at N {:.1} E {:.1}, travelled {:.1} m, collision {}{harbour}, \
              messages in {}, bad packets {}{}",
             summary.sim_time,
             summary.position[0],

@@ -14,6 +14,7 @@ use tokio::task::JoinHandle;
 use crate::geo::Geodetic;
 use crate::link::{Link, LinkError};
 use crate::sitl::boot::BootConfig;
+use crate::sitl::harbour::Harbour;
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
 use crate::sitl::server::{merge, serve, ServeOptions, ServeSummary};
@@ -93,7 +94,8 @@ pub fn start_state(scenario: &Scenario, towards: Option<Vec3>) -> VesselState {
     }
 }
 
-/// Starts the boat of `scenario` (start, obstacles; `vessel`, default the Otter) with `opts`,
+/// Starts the boat of `scenario` (start, obstacles, and a moving scenario's harbour: traffic,
+/// person, current, AIS; `vessel`, default the Otter) with `opts`,
 /// heading towards `towards` (default the goal).
 pub async fn start_sitl(
     scenario: &Scenario,
@@ -112,6 +114,9 @@ pub async fn start_sitl(
     let mut vehicle =
         Vehicle::new(cfg, start_state(scenario, towards)).map_err(|e| e.to_string())?;
     vehicle.set_obstacles(Box::new(Superquadrics(scenario.superquadrics())));
+    if let Some(h) = Harbour::from_scenario(scenario).map_err(|e| e.to_string())? {
+        vehicle.set_harbour(h);
+    }
     let (link, rx) = Link::open(&opts.listen)
         .await
         .map_err(|e: LinkError| e.to_string())?;

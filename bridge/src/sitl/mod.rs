@@ -7,6 +7,8 @@
 //!   mission following, collisions, telemetry messages.
 //! - [`boot`]: the boot phase, as strict as an ArduPilot Rover's (CALIBRATING, NO_SPACE, PreArm
 //!   refusals, an EKF origin that is not home, stream rates reset at the end of boot).
+//! - [`harbour`]: a moving scenario's traffic, person and current around the boat (truth,
+//!   collisions) and their AIS (`AIS_VESSEL`, the person's AIS-SART).
 //! - [`params`]: the parameter table, with ArduPilot Rover's names and types.
 //! - [`telemetry`]: which stream is due when (MAV_CMD_SET_MESSAGE_INTERVAL).
 //! - [`plant`]: the autopilot's law on the core's vessel model, guidance and allocation.
@@ -14,6 +16,7 @@
 //! - [`server`]: the async loop that ties the vehicle to its links and the clock (`--speedup`).
 
 pub mod boot;
+pub mod harbour;
 pub mod json_physics;
 pub mod mission;
 pub mod params;

@@ -52,6 +52,8 @@ pub struct ServeSummary {
     pub collision: Option<String>,
     /// The least clearance of the boat's centre from the obstacles, after every physics step, m.
     pub min_clearance: Option<f64>,
+    /// A moving scenario's truth (least distance to a vessel, to the person), if there is one.
+    pub harbour: Option<super::harbour::HarbourTruth>,
     /// Messages received on all links.
     pub received: u64,
     /// Bad packets counted on all links.
@@ -217,6 +219,7 @@ pub async fn serve(
         distance: vehicle.distance_travelled(),
         collision: vehicle.collision().map(str::to_string),
         min_clearance: vehicle.min_clearance(),
+        harbour: vehicle.harbour().map(|h| h.truth()),
         received: counts.0,
         bad: counts.1,
         rejected: counts.2,

@@ -19,6 +19,7 @@
 use std::time::Duration;
 
 use super::boot::{ekf_status_flags, BootConfig, BootPhase};
+use super::harbour::Harbour;
 use super::mission::{self, MissionConfig, MissionEvent, MissionServer, Partner};
 use super::params::{self, ParamTable};
 use super::plant::{self, VesselParams, VesselState};
@@ -255,6 +256,8 @@ pub struct Vehicle {
     /// The path follower of the legs being flown, and what it follows.
     follower: Option<(Following, plant::Follower)>,
     obstacles: Option<Box<dyn Obstacles>>,
+    /// A moving scenario's traffic, person and current ([`super::harbour`]).
+    harbour: Option<Harbour>,
     collided: Option<String>,
     outbox: Vec<Message>,
     log: Vec<String>,
@@ -377,6 +380,7 @@ impl Vehicle {
             guided_target: None,
             follower: None,
             obstacles: None,
+            harbour: None,
             collided: None,
             outbox: Vec::new(),
             log: Vec::new(),
@@ -391,6 +395,17 @@ impl Vehicle {
     /// Sets what the boat can collide with.
     pub fn set_obstacles(&mut self, obstacles: Box<dyn Obstacles>) {
         self.obstacles = Some(obstacles);
+    }
+
+    /// Sets the moving harbour around the boat: its traffic collides with the boat and is
+    /// published as AIS, its current carries the boat, its clock starts at the first arming.
+    pub fn set_harbour(&mut self, harbour: Harbour) {
+        self.harbour = Some(harbour);
+    }
+
+    /// The moving harbour, if there is one.
+    pub fn harbour(&self) -> Option<&Harbour> {
+        self.harbour.as_ref()
     }
 
     /// The vessel state (local NED about home).
@@ -533,19 +548,56 @@ impl Vehicle {
                 }
             }
             Message::SET_POSITION_TARGET_LOCAL_NED(m)
-                if self.targets_us(m.target_system, m.target_component)
-                    && m.x.is_finite()
-                    && m.y.is_finite() =>
+                if self.targets_us(m.target_system, m.target_component) =>
             {
-                self.guided_target = Some([f64::from(m.x), f64::from(m.y)]);
-                self.auto.leg_start = [self.state.eta[0], self.state.eta[1]];
+                let offset = |x: f32, y: f32| [f64::from(x), f64::from(y)];
+                let here = [self.state.eta[0], self.state.eta[1]];
+                let (s, c) = self.state.eta[2].sin_cos();
+                let target = match m.coordinate_frame {
+                    // about the EKF origin, as LOCAL_POSITION_NED
+                    MavFrame::MAV_FRAME_LOCAL_NED => self.boot.origin.map(|o| {
+                        let d = offset(m.x, m.y);
+                        [o.0[0] + d[0], o.0[1] + d[1]]
+                    }),
+                    MavFrame::MAV_FRAME_LOCAL_OFFSET_NED => {
+                        let d = offset(m.x, m.y);
+                        Some([here[0] + d[0], here[1] + d[1]])
+                    }
+                    MavFrame::MAV_FRAME_BODY_NED | MavFrame::MAV_FRAME_BODY_OFFSET_NED => {
+                        let d = offset(m.x, m.y);
+                        Some([here[0] + c * d[0] - s * d[1], here[1] + s * d[0] + c * d[1]])
+                    }
+                    _ => None,
+                };
+                self.position_target(
+                    "SET_POSITION_TARGET_LOCAL_NED",
+                    m.type_mask.bits(),
+                    target.filter(|t| t[0].is_finite() && t[1].is_finite()),
+                );
             }
             Message::SET_POSITION_TARGET_GLOBAL_INT(m)
                 if self.targets_us(m.target_system, m.target_component) =>
             {
-                let t = self.frame.to_ned_surface_e7(m.lat_int, m.lon_int);
-                self.guided_target = Some(t);
-                self.auto.leg_start = [self.state.eta[0], self.state.eta[1]];
+                let global = matches!(
+                    m.coordinate_frame,
+                    MavFrame::MAV_FRAME_GLOBAL
+                        | MavFrame::MAV_FRAME_GLOBAL_INT
+                        | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+                        | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+                        | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT
+                        | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
+                );
+                // ArduPilot's check_latlng: |lat| ≤ 90°, |lon| ≤ 180°
+                let valid = m.lat_int.unsigned_abs() <= 900_000_000
+                    && m.lon_int.unsigned_abs() <= 1_800_000_000;
+                let target = valid.then(|| self.frame.to_ned_surface_e7(m.lat_int, m.lon_int));
+                if global {
+                    self.position_target(
+                        "SET_POSITION_TARGET_GLOBAL_INT",
+                        m.type_mask.bits(),
+                        target,
+                    );
+                }
             }
             Message::PARAM_REQUEST_LIST(m)
                 if self.targets_us(m.target_system, m.target_component) =>
@@ -570,6 +622,40 @@ impl Vehicle {
         }
         out.append(&mut self.outbox);
         out
+    }
+
+    /// A GUIDED position target, read as ArduPilot Rover reads SET_POSITION_TARGET_*: nothing
+    /// outside GUIDED; `type_mask` with any of the position bits (x, y, z: 0x7) set means "no
+    /// position" (so a target that ignores only z is not a position target); one without any
+    /// acceleration-ignore bit (0x1C0) is refused with "Ignoring …; set ACC_IGNORE in mask";
+    /// `target` is `None` for a position Rover would refuse (latitude or longitude out of range,
+    /// a local frame before the EKF origin is set). Velocity, heading and turn-rate targets are
+    /// not flown by this boat.
+    fn position_target(&mut self, what: &str, type_mask: u16, target: Option<[f64; 2]>) {
+        if self.mode != Mode::Guided {
+            return;
+        }
+        let pos_ignore = type_mask & 0x7 != 0;
+        let acc_ignore = type_mask & 0x1C0 != 0;
+        if !pos_ignore && target.is_none() {
+            return;
+        }
+        if !acc_ignore {
+            self.say(
+                MavSeverity::MAV_SEVERITY_INFO,
+                format!("Ignoring {what}; set ACC_IGNORE in mask"),
+            );
+            return;
+        }
+        if pos_ignore {
+            self.log
+                .push(format!("{what} without a position: not flown by this boat"));
+            return;
+        }
+        if let Some(t) = target {
+            self.guided_target = Some(t);
+            self.auto.leg_start = [self.state.eta[0], self.state.eta[1]];
+        }
     }
 
     fn ack(&self, command: MavCmd, result: MavResult, to: Partner) -> Message {
@@ -784,6 +870,13 @@ impl Vehicle {
                     if !self.armed {
                         self.armed = true;
                         self.say(MavSeverity::MAV_SEVERITY_INFO, "Throttle armed".into());
+                        if let Some(h) = self.harbour.as_mut().filter(|h| !h.started()) {
+                            h.start(self.sim_time);
+                            self.log.push(format!(
+                                "harbour: scenario clock starts at {:.1} s",
+                                self.sim_time
+                            ));
+                        }
                     }
                     MAV_RESULT_ACCEPTED
                 } else if p[0] == 0.0 {
@@ -1163,6 +1256,10 @@ impl Vehicle {
             self.boot_step();
             remaining -= h;
         }
+        if let Some(harbour) = self.harbour.as_mut() {
+            self.outbox
+                .extend(harbour.due_ais(self.sim_time, &self.frame));
+        }
         out.append(&mut self.outbox);
         out
     }
@@ -1404,7 +1501,11 @@ impl Vehicle {
         let thrusts = self.thrusts_of(&levels);
         let tau = self.cfg.params.thrusters.generalized_force(&thrusts);
         let before = self.state;
-        let after = plant::rk4_step(&self.cfg.params, &before, tau, self.cfg.current_ned, h);
+        let current = self
+            .harbour
+            .as_ref()
+            .map_or(self.cfg.current_ned, |w| w.current(self.sim_time));
+        let after = plant::rk4_step(&self.cfg.params, &before, tau, current, h);
         if !after
             .eta
             .iter()
@@ -1423,7 +1524,14 @@ impl Vehicle {
         self.boot_drift(h);
         self.distance_travelled +=
             (after.eta[0] - before.eta[0]).hypot(after.eta[1] - before.eta[1]);
+        let t_before = self.sim_time;
         self.sim_time += h;
+        let vessel_hit = self.harbour.as_mut().and_then(|w| {
+            w.step(
+                (t_before, [before.eta[0], before.eta[1]]),
+                (self.sim_time, [self.state.eta[0], self.state.eta[1]]),
+            )
+        });
         if let Some(c) = self
             .obstacles
             .as_ref()
@@ -1435,7 +1543,8 @@ impl Vehicle {
             let hit = self
                 .obstacles
                 .as_ref()
-                .and_then(|o| o.hit([after.eta[0], after.eta[1], 0.0]));
+                .and_then(|o| o.hit([after.eta[0], after.eta[1], 0.0]))
+                .or(vessel_hit);
             if let Some(label) = hit {
                 // stop at the last free position
                 self.state = VesselState {
@@ -2109,6 +2218,218 @@ mod tests {
         let p = v.state().eta;
         assert!(p[0].hypot(p[1]) < 4.0, "{p:?}");
         assert_eq!(v.mode(), Mode::Hold);
+    }
+
+    fn position_target(lat_e7: i32, lon_e7: i32, type_mask: u16, frame: MavFrame) -> Message {
+        Message::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: lat_e7,
+            lon_int: lon_e7,
+            type_mask: PositionTargetTypemask::from_bits_truncate(type_mask),
+            coordinate_frame: frame,
+            target_system: 1,
+            target_component: 1,
+            ..SET_POSITION_TARGET_GLOBAL_INT_DATA::DEFAULT
+        })
+    }
+
+    #[test]
+    fn guided_takes_position_targets_as_rover_does() {
+        let mut v = boat();
+        let mut wall = Duration::ZERO;
+        let here = v.frame().to_geodetic([30.0, -10.0, 0.0]);
+        // position only: velocity, acceleration, yaw and yaw rate ignored (0xDF8)
+        let good = position_target(
+            here.lat_e7(),
+            here.lon_e7(),
+            0x0DF8,
+            MavFrame::MAV_FRAME_GLOBAL_INT,
+        );
+        // outside GUIDED a target is dropped without a word
+        v.handle(wall, GCS, &good);
+        assert_eq!(v.guided_target, None);
+        v.handle(
+            wall,
+            GCS,
+            &cmd(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0., 0., 0., 0., 0., 0.],
+            ),
+        );
+        v.handle(
+            wall,
+            GCS,
+            &cmd(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 15.0, 0., 0., 0., 0., 0.]),
+        );
+        assert_eq!(v.mode(), Mode::Guided);
+        // z ignored too (0xDFC): ArduPilot reads any position bit as "no position"
+        v.handle(
+            wall,
+            GCS,
+            &position_target(
+                here.lat_e7(),
+                here.lon_e7(),
+                0x0DFC,
+                MavFrame::MAV_FRAME_GLOBAL_INT,
+            ),
+        );
+        assert_eq!(v.guided_target, None);
+        // acceleration not masked out: refused with ArduPilot's text
+        let out = v.handle(
+            wall,
+            GCS,
+            &position_target(
+                here.lat_e7(),
+                here.lon_e7(),
+                0x0C38,
+                MavFrame::MAV_FRAME_GLOBAL_INT,
+            ),
+        );
+        assert!(
+            texts(&out).contains("Ignoring SET_POSITION_TARGET_GLOBAL_INT; set ACC_IGNORE in mask"),
+            "{}",
+            texts(&out)
+        );
+        assert_eq!(v.guided_target, None);
+        // a local frame, or a latitude beyond 90°: dropped
+        v.handle(
+            wall,
+            GCS,
+            &position_target(
+                here.lat_e7(),
+                here.lon_e7(),
+                0x0DF8,
+                MavFrame::MAV_FRAME_LOCAL_NED,
+            ),
+        );
+        v.handle(
+            wall,
+            GCS,
+            &position_target(
+                900_000_001,
+                here.lon_e7(),
+                0x0DF8,
+                MavFrame::MAV_FRAME_GLOBAL_INT,
+            ),
+        );
+        assert_eq!(v.guided_target, None);
+        // the good one is flown, in every global frame
+        for f in [
+            MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            MavFrame::MAV_FRAME_GLOBAL_INT,
+        ] {
+            v.handle(
+                wall,
+                GCS,
+                &position_target(here.lat_e7(), here.lon_e7(), 0x0DF8, f),
+            );
+            let t = v.guided_target.unwrap();
+            assert!((t[0] - 30.0).hypot(t[1] + 10.0) < 0.01, "{t:?}");
+        }
+        run(&mut v, &mut wall, 60.0);
+        let p = v.state().eta;
+        assert!((p[0] - 30.0).hypot(p[1] + 10.0) < 3.0, "{p:?}");
+        // LOCAL_NED is about the EKF origin (here: home); LOCAL_OFFSET_NED about the boat
+        v.handle(
+            wall,
+            GCS,
+            &Message::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+                x: 5.0,
+                y: 6.0,
+                type_mask: PositionTargetTypemask::from_bits_truncate(0x0DF8),
+                coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+                target_system: 1,
+                target_component: 1,
+                ..SET_POSITION_TARGET_LOCAL_NED_DATA::DEFAULT
+            }),
+        );
+        assert_eq!(v.guided_target, Some([5.0, 6.0]));
+        v.handle(
+            wall,
+            GCS,
+            &Message::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+                x: 1.0,
+                y: 0.0,
+                type_mask: PositionTargetTypemask::from_bits_truncate(0x0DF8),
+                coordinate_frame: MavFrame::MAV_FRAME_LOCAL_OFFSET_NED,
+                target_system: 1,
+                target_component: 1,
+                ..SET_POSITION_TARGET_LOCAL_NED_DATA::DEFAULT
+            }),
+        );
+        let t = v.guided_target.unwrap();
+        assert!(
+            (t[0] - p[0] - 1.0).abs() < 0.1 && (t[1] - p[1]).abs() < 0.1,
+            "{t:?} {p:?}"
+        );
+    }
+
+    #[test]
+    fn traffic_moves_from_arming_is_published_as_ais_and_a_contact_stops_the_boat() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/moving-head-on.toml"
+        );
+        let sc = rescue_core::scenario::Scenario::from_toml_str(
+            &std::fs::read_to_string(path).unwrap(),
+            path,
+        )
+        .unwrap();
+        let mut v = boat();
+        v.set_harbour(Harbour::from_scenario(&sc).unwrap().unwrap());
+        let mut wall = Duration::ZERO;
+        let ais = |out: &[Message]| {
+            out.iter()
+                .filter(|m| matches!(m, Message::AIS_VESSEL(_)))
+                .count()
+        };
+        // before arming the ferry is moored where the scenario has it
+        wall += Duration::from_millis(10);
+        let out = v.step(wall, 0.01);
+        assert_eq!(ais(&out), 1);
+        let mut n = 0;
+        for _ in 0..2000 {
+            wall += Duration::from_millis(10);
+            n += ais(&v.step(wall, 0.01));
+        }
+        assert_eq!(n, 0, "moored: every 3 min");
+        // arming starts the clock: the ferry reports at once, under way
+        v.handle(
+            wall,
+            GCS,
+            &cmd(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0., 0., 0., 0., 0., 0.],
+            ),
+        );
+        wall += Duration::from_millis(10);
+        let out = v.step(wall, 0.01);
+        let Some(Message::AIS_VESSEL(r)) = out.iter().find(|m| matches!(m, Message::AIS_VESSEL(_)))
+        else {
+            panic!("no AIS at the start")
+        };
+        assert_eq!(
+            r.navigational_status,
+            AisNavStatus::AIS_NAV_STATUS_UNDER_WAY
+        );
+        assert_eq!(r.COG, 18_000);
+        // the boat waits at home, 50 m south of the ferry's start: hit after (50 - 3) s
+        let mut said = String::new();
+        for _ in 0..5000 {
+            wall += Duration::from_millis(10);
+            said.push_str(&texts(&v.step(wall, 0.01)));
+            if v.collision().is_some() {
+                break;
+            }
+        }
+        assert_eq!(v.collision(), Some("vessel 0 (ferry)"));
+        assert!(said.contains("COLLISION vessel 0 (ferry)"), "{said}");
+        assert!(
+            (v.sim_time() - 20.0 - 47.0).abs() < 0.05,
+            "{}",
+            v.sim_time()
+        );
+        assert!(!v.armed());
+        assert!(v.harbour().unwrap().truth().min_vessel_clearance.unwrap() < 0.0);
     }
 
     #[test]
