@@ -1,7 +1,8 @@
 //! The simulated boat's `handle` / `handle_unparsed` fed arbitrary message sequences from a
 //! ground station and from strangers, with the clock and the physics stepped in between.
 //! Checks: nothing panics, the state stays finite, every COMMAND_LONG/INT addressed to the boat
-//! gets exactly one COMMAND_ACK.
+//! gets exactly one COMMAND_ACK, every AIS_VESSEL of the moving harbour (a vessel and a person
+//! drifting, from the first arming) reads back with a position.
 #![no_main]
 
 use std::time::Duration;
@@ -9,9 +10,12 @@ use std::time::Duration;
 use libfuzzer_sys::fuzz_target;
 use rescue_bridge::geo::Geodetic;
 use rescue_bridge::link::Message;
+use rescue_bridge::ais::AisReport;
+use rescue_bridge::sitl::harbour::Harbour;
 use rescue_bridge::sitl::plant::VesselState;
 use rescue_bridge::sitl::vehicle::{Superquadrics, Vehicle, VehicleConfig};
 use rescue_core::obstacle::Superquadric;
+use rescue_core::scenario::Scenario;
 use rescue_fuzz::{next_message, Input, Step, VEHICLE_IDS};
 
 fuzz_target!(|data: &[u8]| {
@@ -25,6 +29,17 @@ fuzz_target!(|data: &[u8]| {
         [15.0, 5.0, 0.0].into(),
         4.0,
     )])));
+    // a ferry crossing the boat's way and a person drifting
+    const HARBOUR: &str = "start = [0.0, 0.0, 0.0]\n[current]\nvelocity = [0.0, 0.4]\n\
+        [target]\nposition = [30.0, 0.0]\n[[traffic]]\nshape = \"ferry\"\n\
+        center = [20.0, 10.0, 0.0]\naxes = [3.0, 3.0, 2.0]\nexponents = [1.0, 1.0, 1.0]\n\
+        velocity = [0.0, -1.0]\n";
+    if let Ok(Some(h)) = Scenario::from_toml_str(HARBOUR, "harbour")
+        .map_err(|e| e.to_string())
+        .and_then(|s| Harbour::from_scenario(&s).map_err(|e| e.to_string()))
+    {
+        v.set_harbour(h);
+    }
     let mut input = Input::new(data);
     let mut wall = Duration::ZERO;
     while !input.is_empty() {
@@ -59,7 +74,11 @@ fuzz_target!(|data: &[u8]| {
         // time: up to 0.7 s of wall time, up to 0.03 s simulated (three physics steps)
         let b = input.byte();
         wall += Duration::from_millis(u64::from(b % 8) * 100);
-        let _ = v.step(wall, f64::from(b / 64) * 0.01);
+        for m in v.step(wall, f64::from(b / 64) * 0.01) {
+            if let Message::AIS_VESSEL(a) = &m {
+                assert!(AisReport::from_message(a).is_ok(), "{a:?}");
+            }
+        }
         let _ = v.due_telemetry(wall);
         let s = v.state();
         assert!(
