@@ -218,7 +218,7 @@ pub struct MovingSample {
 }
 
 /// The flow field of a moving harbour: the static field plus the traffic (see the module docs).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MovingField {
     field: FlowField,
     cfg: MovingConfig,
@@ -465,7 +465,7 @@ impl Replan {
 }
 
 /// The backbone: the static planner's path to the aim.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct Backbone {
     points: Vec<Vec2>,
     /// Arc length at each point, m.
@@ -477,15 +477,21 @@ struct Backbone {
 }
 
 /// The online re-planner: every call plans a space-time streamline from the boat, warm-started
-/// from the last (see the module docs).
-#[derive(Clone, Debug, PartialEq)]
+/// from the last (see the module docs). Serializable (an FMU state holds one); the scratch
+/// buffers are not kept.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Replanner {
     field: MovingField,
     memo: MovingMemo,
     backbone: Option<Backbone>,
+    /// Scratch: the last sample.
+    #[serde(skip)]
     sample: MovingSample,
+    /// Scratch: vessels within reach.
+    #[serde(skip)]
     near: Vec<usize>,
     /// Scratch: the normals of the bands the streamline is inside.
+    #[serde(skip)]
     normals: Vec<Vec3>,
     /// The backbone point nearest the boat at the last re-plan.
     cursor: usize,

@@ -24,7 +24,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
-use crate::moving::{snapshot, MovingConfig, MovingField, Replan, Replanner};
+use crate::moving::{snapshot, MovingConfig, MovingField, Replan, Replanner, Vessel};
 use crate::scenario::Scenario;
 use crate::sim::{SimConfig, SimInputs, SimOutputs, Simulation};
 use crate::traffic::{intercept, track_clearance, Encounter, TargetSpec, Traffic, Vec2};
@@ -106,7 +106,7 @@ pub struct MovingStatus {
 #[derive(Clone, Debug)]
 pub struct MovingRun {
     sim: Simulation,
-    replanner: Replanner,
+    pilot: Pilot,
     traffic: Vec<Traffic>,
     target: Option<TargetSpec>,
     current: Vec2,
@@ -118,6 +118,135 @@ pub struct MovingRun {
     last: Replan,
 }
 
+/// The re-planning half of a moving-harbour slot, for every host: the aim, the re-plan among
+/// the vessels as seen now, and the hand-over of the plan to the simulation's tracking. A host
+/// that knows the traffic only from reports (the FMU's obstacle inputs, AIS) drives a
+/// [`Simulation`] with it directly; [`MovingRun`] drives it with the scenario's traffic.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pilot {
+    replanner: Replanner,
+    d0: f64,
+}
+
+impl Pilot {
+    /// A pilot over the static obstacles of `scenario` (surface mode), with `moving`'s settings.
+    pub fn new(scenario: &Scenario, moving: MovingConfig) -> Result<Self, Error> {
+        let field = MovingField::new(
+            scenario.superquadrics(),
+            [scenario.goal[0], scenario.goal[1]],
+            &scenario.planner,
+            moving,
+        )?;
+        Ok(Self {
+            replanner: Replanner::new(field),
+            d0: scenario.planner.d0,
+        })
+    }
+
+    /// The re-planner inside.
+    pub fn replanner(&self) -> &Replanner {
+        &self.replanner
+    }
+
+    /// Where the boat at `boat`, cruising as `sim` schedules it, heads for a person at `person`
+    /// drifting at `drift` (m, m/s): the meeting point ([`intercept`]) or where they are.
+    pub fn aim(sim: &Simulation, rule: Aim, boat: Vec2, person: Vec2, drift: Vec2) -> Vec2 {
+        match rule {
+            Aim::Chase => person,
+            Aim::Intercept => {
+                let speed = sim.schedule().cruise;
+                intercept(boat, speed, person, drift).map_or(person, |(_, p)| p)
+            }
+        }
+    }
+
+    /// Re-plans from `sim`'s boat towards `aim` among `vessels` (as of now, constant velocity).
+    pub fn replan(&mut self, sim: &Simulation, aim: Vec2, vessels: &[Vessel]) -> Replan {
+        let state = sim.outputs().state;
+        let boat = [state.eta[0], state.eta[1]];
+        self.replanner
+            .replan(boat, ground_velocity(&state), aim, vessels)
+    }
+
+    /// Hands `plan` (towards `aim`) to `sim`'s tracking ([`Simulation::follow_plan`]). For a
+    /// drifting person (`drifting`) a plan that reaches the aim goes on straight past the meeting
+    /// point, so the boat meets them under way instead of stopping where they were going to be
+    /// (the next re-plan aims again).
+    pub fn follow(
+        &self,
+        sim: &mut Simulation,
+        plan: &Replan,
+        aim: Vec2,
+        drifting: bool,
+    ) -> Result<(), Error> {
+        let cruise = sim.schedule().cruise;
+        let cap = plan.speed.max(0.25 * cruise);
+        let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
+        let mut ends = plan.reaches_aim;
+        let n = points.len();
+        if plan.reaches_aim && drifting && n >= 2 {
+            let (a, b) = (points[n - 2], points[n - 1]);
+            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let dir = if l > 1e-9 {
+                [(b[0] - a[0]) / l, (b[1] - a[1]) / l]
+            } else {
+                [0.0, 0.0]
+            };
+            let ext = 3.0_f64.max(4.0 * sim.schedule().horizon(cruise));
+            for k in 1..=(ext / 0.25).ceil() as usize {
+                let d = (0.25 * k as f64).min(ext);
+                let q = [b[0] + dir[0] * d, b[1] + dir[1] * d];
+                let c = sim.flow().clearance(&crate::Vec3::new(q[0], q[1], 0.0));
+                if c < self.d0 || l <= 1e-9 {
+                    break;
+                }
+                points.push(q);
+                clearance.push(c);
+                ends = false;
+            }
+        }
+        sim.follow_plan(points, clearance, aim, ends, Some(cap))
+    }
+
+    /// After the slot flown on `plan`: where the tracking has the boat on the backbone (the next
+    /// re-plan searches from there).
+    pub fn tracked(&mut self, sim: &Simulation, plan: &Replan) {
+        if let Some(from) = plan.backbone_from {
+            self.replanner.tracked(from + sim.segment());
+        }
+    }
+}
+
+/// Least distance over the internal step `a → b` (time, boat position; the boat moving
+/// linearly) from the boat to any of `vessels`' hulls, m (`+∞` without vessels): the
+/// 1-Lipschitz bound from the ends where it stays `0.5 m` clear of `d0`, else exact in
+/// space-time ([`track_clearance`]).
+pub fn step_vessel_clearance(a: (f64, Vec2), b: (f64, Vec2), vessels: &[Traffic], d0: f64) -> f64 {
+    let mut least = f64::INFINITY;
+    for tr in vessels {
+        let Some(wl) = tr.waterline_at(a.0) else {
+            continue;
+        };
+        let da = crate::distance::shortest_distance_2d(&wl, a.1, None).distance;
+        let mut wb = wl;
+        wb.center = tr.position_at(b.0);
+        let db = crate::distance::shortest_distance_2d(&wb, b.1, None).distance;
+        let (ca, cb) = (wl.center, wb.center);
+        let rel = [
+            (b.1[0] - a.1[0]) - (cb[0] - ca[0]),
+            (b.1[1] - a.1[1]) - (cb[1] - ca[1]),
+        ];
+        let lower = 0.5 * (da + db - rel[0].hypot(rel[1]));
+        let d = if lower >= d0 + 0.5 {
+            da.min(db)
+        } else {
+            track_clearance(&[a, b], tr).map_or(da.min(db), |(d, _)| d)
+        };
+        least = least.min(d);
+    }
+    least
+}
+
 impl MovingRun {
     /// Starts a run at the scenario's start (the simulation's initial plan is replaced by the
     /// first re-plan).
@@ -125,17 +254,12 @@ impl MovingRun {
         let scenario = cfg.sim.scenario.clone();
         let traffic = scenario.traffic()?;
         let current = scenario.current_velocity();
-        let field = MovingField::new(
-            scenario.superquadrics(),
-            [scenario.goal[0], scenario.goal[1]],
-            &scenario.planner,
-            cfg.moving.clone(),
-        )?;
+        let pilot = Pilot::new(&scenario, cfg.moving.clone())?;
         let sim = Simulation::new(cfg.sim)?;
         let o = sim.outputs();
         let mut run = Self {
             sim,
-            replanner: Replanner::new(field),
+            pilot,
             traffic,
             target: scenario.target.clone(),
             current,
@@ -203,51 +327,15 @@ impl MovingRun {
         let t = self.sim.time();
         let state = self.sim.outputs().state;
         let boat = [state.eta[0], state.eta[1]];
-        let vel = ground_velocity(&state);
         let aim = self.aim(t, boat);
         let predicted = snapshot(&self.traffic, t, self.frozen);
-        let plan = self.replanner.replan(boat, vel, aim, &predicted);
+        let plan = self.pilot.replan(&self.sim, aim, &predicted);
         if !self.done() {
-            let cruise = self.sim.schedule().cruise;
-            let cap = plan.speed.max(0.25 * cruise);
-            let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
-            let mut ends = plan.reaches_aim;
-            if let (true, Some(target)) = (plan.reaches_aim, &self.target) {
-                // A drifting person: the path goes on straight past the meeting point, so the
-                // boat meets them under way instead of stopping where they were going to be
-                // (the next re-plan aims again).
-                let moving = {
-                    let d = target.drift(self.current);
-                    d[0].hypot(d[1]) > 1e-3
-                };
-                let n = points.len();
-                if moving && n >= 2 {
-                    let (a, b) = (points[n - 2], points[n - 1]);
-                    let l = (b[0] - a[0]).hypot(b[1] - a[1]);
-                    let dir = if l > 1e-9 {
-                        [(b[0] - a[0]) / l, (b[1] - a[1]) / l]
-                    } else {
-                        [0.0, 0.0]
-                    };
-                    let ext = 3.0_f64.max(4.0 * self.sim.schedule().horizon(cruise));
-                    for k in 1..=(ext / 0.25).ceil() as usize {
-                        let d = (0.25 * k as f64).min(ext);
-                        let q = [b[0] + dir[0] * d, b[1] + dir[1] * d];
-                        let c = self
-                            .sim
-                            .flow()
-                            .clearance(&crate::Vec3::new(q[0], q[1], 0.0));
-                        if c < self.d0 || l <= 1e-9 {
-                            break;
-                        }
-                        points.push(q);
-                        clearance.push(c);
-                        ends = false;
-                    }
-                }
-            }
-            self.sim
-                .follow_plan(points, clearance, aim, ends, Some(cap))?;
+            let drifting = self.target.as_ref().is_some_and(|target| {
+                let d = target.drift(self.current);
+                d[0].hypot(d[1]) > 1e-3
+            });
+            self.pilot.follow(&mut self.sim, &plan, aim, drifting)?;
         }
         self.sim.set_vessels(predicted);
         self.status.blocked += u64::from(plan.blocked);
@@ -284,9 +372,7 @@ impl MovingRun {
                 break;
             }
         }
-        if let Some(from) = self.last.backbone_from {
-            self.replanner.tracked(from + self.sim.segment());
-        }
+        self.pilot.tracked(&self.sim, &self.last);
         self.refresh();
         Ok(&self.status)
     }
@@ -307,42 +393,21 @@ impl MovingRun {
             return [g[0], g[1]];
         };
         let now = target.position_at(self.current, t);
-        match self.aim_rule {
-            Aim::Chase => now,
-            Aim::Intercept => {
-                let drift = target.drift(self.current);
-                let speed = self.sim.schedule().cruise;
-                intercept(boat, speed, now, drift).map_or(now, |(_, p)| p)
-            }
-        }
+        Pilot::aim(
+            &self.sim,
+            self.aim_rule,
+            boat,
+            now,
+            target.drift(self.current),
+        )
     }
 
-    /// Space-time clearance of the internal step `a → b` from every vessel (exact where the
-    /// 1-Lipschitz bound comes within 0.5 m of `D0`).
+    /// Space-time clearance of the internal step `a → b` from every vessel.
     fn measure(&mut self, a: (f64, Vec2), b: (f64, Vec2)) {
-        for tr in &self.traffic {
-            let Some(wl) = tr.waterline_at(a.0) else {
-                continue;
-            };
-            let da = crate::distance::shortest_distance_2d(&wl, a.1, None).distance;
-            let mut wb = wl;
-            wb.center = tr.position_at(b.0);
-            let db = crate::distance::shortest_distance_2d(&wb, b.1, None).distance;
-            let (ca, cb) = (wl.center, wb.center);
-            let rel = [
-                (b.1[0] - a.1[0]) - (cb[0] - ca[0]),
-                (b.1[1] - a.1[1]) - (cb[1] - ca[1]),
-            ];
-            let lower = 0.5 * (da + db - rel[0].hypot(rel[1]));
-            let d = if lower >= self.d0 + 0.5 {
-                da.min(db)
-            } else {
-                track_clearance(&[a, b], tr).map_or(da.min(db), |(d, _)| d)
-            };
-            self.status.vessel_clearance = self.status.vessel_clearance.min(d);
-            if d < 0.0 {
-                self.status.vessel_contact = true;
-            }
+        let d = step_vessel_clearance(a, b, &self.traffic, self.d0);
+        self.status.vessel_clearance = self.status.vessel_clearance.min(d);
+        if d < 0.0 {
+            self.status.vessel_contact = true;
         }
     }
 
@@ -368,7 +433,7 @@ impl MovingRun {
         self.status.target = self.target_at(t);
         self.status.vessels = self.traffic.iter().map(|v| v.position_at(t)).collect();
         self.status.collided = o.collided;
-        self.status.backbones = self.replanner.backbones;
+        self.status.backbones = self.pilot.replanner.backbones;
         self.status.sim = o;
     }
 }

@@ -290,11 +290,11 @@ pub struct Simulation {
     contact_ref: ([f64; 2], f64),
     /// Moving harbour ([`Simulation::set_vessels`]): vessels as of `vessels_t0`, moving at
     /// constant velocity, seen by the contact check and the safety layer (set again every slot
-    /// by their owner, so not serialized).
-    #[serde(skip)]
+    /// by their owner).
+    #[serde(default)]
     vessels: Vec<crate::traffic::Traffic>,
     /// Time the vessels were set, s.
-    #[serde(skip)]
+    #[serde(default)]
     vessels_t0: f64,
     /// Moving harbour ([`Simulation::follow_plan`]): a cap on the tracking speed, m/s.
     #[serde(default)]
@@ -470,6 +470,32 @@ impl Simulation {
         self.external = true;
         self.update_arrival();
         Ok(())
+    }
+
+    /// Moving harbour: back from [`Simulation::follow_plan`] to the simulation's own plans
+    /// (the static flow's shortcut on, no speed cap, no vessels), planning afresh from the boat
+    /// to its goal.
+    pub fn release_plan(&mut self) {
+        self.external = false;
+        self.speed_cap = None;
+        self.vessels.clear();
+        if self.config.open_loop.is_none() && !self.collided {
+            self.plan_from_boat();
+        }
+        self.update_arrival();
+    }
+
+    /// The slot about to be decided, when the run stands at a slot boundary (`None` between
+    /// boundaries): a host that re-plans every slot ([`Simulation::follow_plan`]) does so here,
+    /// before the next [`Simulation::step`] decides the slot's thrusts.
+    pub fn pending_slot(&self) -> Option<u64> {
+        (self.partial == 0.0 && self.ticks.is_multiple_of(self.slot_ticks))
+            .then(|| self.ticks / self.slot_ticks)
+    }
+
+    /// Time to the end of the current internal step `dt`, s.
+    pub fn until_tick(&self) -> f64 {
+        self.config.dt - self.partial
     }
 
     /// The segment of the tracked path the boat is on (points `k`, `k + 1`).

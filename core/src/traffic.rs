@@ -110,7 +110,7 @@ pub struct TrafficSpec {
 }
 
 /// How a traffic vessel moves.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Motion {
     /// A constant velocity, m/s.
     Constant(Vec2),
@@ -126,7 +126,7 @@ pub enum Motion {
 }
 
 /// A traffic vessel: a hull moving by a [`Motion`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Traffic {
     /// Hull at `t = 0`.
     pub hull: Superquadric,
