@@ -8,7 +8,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="RescueBoat"
-  guid="{8c4e2f6a-51d3-4b7e-9a0c-3f1d6e5b2a90}"
+  guid="{b8f0a4a8-afac-448e-aeea-3e02de77c300}"
   description="Water-rescue boat after Qi &amp; Ke: artificial-fluid path planning, 3-DOF vessel dynamics, QP thrust allocation and constant-thrust fitting, in the local NED frame (x north, y east, psi from north)"
   author="rescue-boat project"
   version="0.1.0"
@@ -212,6 +212,169 @@
     <!-- index 52 --><ScalarVariable name="replans" valueReference="122" causality="output" variability="discrete" initial="calculated"
       description="Re-plans from where the boat is (after braking, pushed off the path, a new goal)">
       <Integer/></ScalarVariable>
+    <!-- index 53 --><ScalarVariable name="obstacle_clearance" valueReference="123" causality="output" variability="continuous" initial="calculated"
+      description="Least distance from the boat to the hull of an active moving obstacle over the last communication step, in space-time (every internal step, the obstacles moving at their velocities); 1e9 while none is active">
+      <Real unit="m"/></ScalarVariable>
+
+    <!-- Moving harbour inputs (value references from 200): the person (target_*) and K = 8 moving
+         obstacles obstacle_k_* (k = 1..8, value reference 210 + 10 (k - 1) + 0..5 for x, y, vx, vy,
+         radius, active), so that a master can drive the traffic from another FMU. -->
+    <!-- index 54 --><ScalarVariable name="target_x" valueReference="200" causality="input" variability="continuous"
+      description="The person in the water, north position now (with target_y, target_vx, target_vy: the goal follows the person; once any target_* is set the goal inputs are not used). Between sets the FMU moves the person at target_vx, target_vy. Reads the goal until set">
+      <Real start="40" unit="m"/></ScalarVariable>
+    <!-- index 55 --><ScalarVariable name="target_y" valueReference="201" causality="input" variability="continuous"
+      description="The person in the water, east position now (see target_x)">
+      <Real start="40" unit="m"/></ScalarVariable>
+    <!-- index 56 --><ScalarVariable name="target_vx" valueReference="202" causality="input" variability="continuous"
+      description="The person's drift over ground, north (current plus leeway); a drifting person (speed above 1 mm/s) switches on the moving-harbour re-planning and the boat aims at the meeting point (intercept)">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 57 --><ScalarVariable name="target_vy" valueReference="203" causality="input" variability="continuous"
+      description="The person's drift over ground, east (see target_vx)">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 58 --><ScalarVariable name="obstacle_1_x" valueReference="210" causality="input" variability="continuous"
+      description="Moving obstacle 1: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 59 --><ScalarVariable name="obstacle_1_y" valueReference="211" causality="input" variability="continuous"
+      description="Moving obstacle 1: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 60 --><ScalarVariable name="obstacle_1_vx" valueReference="212" causality="input" variability="continuous"
+      description="Moving obstacle 1: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 61 --><ScalarVariable name="obstacle_1_vy" valueReference="213" causality="input" variability="continuous"
+      description="Moving obstacle 1: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 62 --><ScalarVariable name="obstacle_1_radius" valueReference="214" causality="input" variability="continuous"
+      description="Moving obstacle 1: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 63 --><ScalarVariable name="obstacle_1_active" valueReference="215" causality="input" variability="discrete"
+      description="Moving obstacle 1 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 64 --><ScalarVariable name="obstacle_2_x" valueReference="220" causality="input" variability="continuous"
+      description="Moving obstacle 2: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 65 --><ScalarVariable name="obstacle_2_y" valueReference="221" causality="input" variability="continuous"
+      description="Moving obstacle 2: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 66 --><ScalarVariable name="obstacle_2_vx" valueReference="222" causality="input" variability="continuous"
+      description="Moving obstacle 2: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 67 --><ScalarVariable name="obstacle_2_vy" valueReference="223" causality="input" variability="continuous"
+      description="Moving obstacle 2: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 68 --><ScalarVariable name="obstacle_2_radius" valueReference="224" causality="input" variability="continuous"
+      description="Moving obstacle 2: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 69 --><ScalarVariable name="obstacle_2_active" valueReference="225" causality="input" variability="discrete"
+      description="Moving obstacle 2 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 70 --><ScalarVariable name="obstacle_3_x" valueReference="230" causality="input" variability="continuous"
+      description="Moving obstacle 3: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 71 --><ScalarVariable name="obstacle_3_y" valueReference="231" causality="input" variability="continuous"
+      description="Moving obstacle 3: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 72 --><ScalarVariable name="obstacle_3_vx" valueReference="232" causality="input" variability="continuous"
+      description="Moving obstacle 3: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 73 --><ScalarVariable name="obstacle_3_vy" valueReference="233" causality="input" variability="continuous"
+      description="Moving obstacle 3: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 74 --><ScalarVariable name="obstacle_3_radius" valueReference="234" causality="input" variability="continuous"
+      description="Moving obstacle 3: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 75 --><ScalarVariable name="obstacle_3_active" valueReference="235" causality="input" variability="discrete"
+      description="Moving obstacle 3 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 76 --><ScalarVariable name="obstacle_4_x" valueReference="240" causality="input" variability="continuous"
+      description="Moving obstacle 4: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 77 --><ScalarVariable name="obstacle_4_y" valueReference="241" causality="input" variability="continuous"
+      description="Moving obstacle 4: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 78 --><ScalarVariable name="obstacle_4_vx" valueReference="242" causality="input" variability="continuous"
+      description="Moving obstacle 4: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 79 --><ScalarVariable name="obstacle_4_vy" valueReference="243" causality="input" variability="continuous"
+      description="Moving obstacle 4: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 80 --><ScalarVariable name="obstacle_4_radius" valueReference="244" causality="input" variability="continuous"
+      description="Moving obstacle 4: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 81 --><ScalarVariable name="obstacle_4_active" valueReference="245" causality="input" variability="discrete"
+      description="Moving obstacle 4 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 82 --><ScalarVariable name="obstacle_5_x" valueReference="250" causality="input" variability="continuous"
+      description="Moving obstacle 5: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 83 --><ScalarVariable name="obstacle_5_y" valueReference="251" causality="input" variability="continuous"
+      description="Moving obstacle 5: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 84 --><ScalarVariable name="obstacle_5_vx" valueReference="252" causality="input" variability="continuous"
+      description="Moving obstacle 5: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 85 --><ScalarVariable name="obstacle_5_vy" valueReference="253" causality="input" variability="continuous"
+      description="Moving obstacle 5: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 86 --><ScalarVariable name="obstacle_5_radius" valueReference="254" causality="input" variability="continuous"
+      description="Moving obstacle 5: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 87 --><ScalarVariable name="obstacle_5_active" valueReference="255" causality="input" variability="discrete"
+      description="Moving obstacle 5 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 88 --><ScalarVariable name="obstacle_6_x" valueReference="260" causality="input" variability="continuous"
+      description="Moving obstacle 6: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 89 --><ScalarVariable name="obstacle_6_y" valueReference="261" causality="input" variability="continuous"
+      description="Moving obstacle 6: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 90 --><ScalarVariable name="obstacle_6_vx" valueReference="262" causality="input" variability="continuous"
+      description="Moving obstacle 6: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 91 --><ScalarVariable name="obstacle_6_vy" valueReference="263" causality="input" variability="continuous"
+      description="Moving obstacle 6: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 92 --><ScalarVariable name="obstacle_6_radius" valueReference="264" causality="input" variability="continuous"
+      description="Moving obstacle 6: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 93 --><ScalarVariable name="obstacle_6_active" valueReference="265" causality="input" variability="discrete"
+      description="Moving obstacle 6 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 94 --><ScalarVariable name="obstacle_7_x" valueReference="270" causality="input" variability="continuous"
+      description="Moving obstacle 7: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 95 --><ScalarVariable name="obstacle_7_y" valueReference="271" causality="input" variability="continuous"
+      description="Moving obstacle 7: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 96 --><ScalarVariable name="obstacle_7_vx" valueReference="272" causality="input" variability="continuous"
+      description="Moving obstacle 7: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 97 --><ScalarVariable name="obstacle_7_vy" valueReference="273" causality="input" variability="continuous"
+      description="Moving obstacle 7: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 98 --><ScalarVariable name="obstacle_7_radius" valueReference="274" causality="input" variability="continuous"
+      description="Moving obstacle 7: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 99 --><ScalarVariable name="obstacle_7_active" valueReference="275" causality="input" variability="discrete"
+      description="Moving obstacle 7 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
+    <!-- index 100 --><ScalarVariable name="obstacle_8_x" valueReference="280" causality="input" variability="continuous"
+      description="Moving obstacle 8: north position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 101 --><ScalarVariable name="obstacle_8_y" valueReference="281" causality="input" variability="continuous"
+      description="Moving obstacle 8: east position of its centre as of the time it was set (the FMU moves it at its velocity until it is set again)">
+      <Real start="0" unit="m"/></ScalarVariable>
+    <!-- index 102 --><ScalarVariable name="obstacle_8_vx" valueReference="282" causality="input" variability="continuous"
+      description="Moving obstacle 8: velocity over ground, north">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 103 --><ScalarVariable name="obstacle_8_vy" valueReference="283" causality="input" variability="continuous"
+      description="Moving obstacle 8: velocity over ground, east">
+      <Real start="0" unit="m/s"/></ScalarVariable>
+    <!-- index 104 --><ScalarVariable name="obstacle_8_radius" valueReference="284" causality="input" variability="continuous"
+      description="Moving obstacle 8: radius of its round hull (> 0)">
+      <Real start="1" unit="m"/></ScalarVariable>
+    <!-- index 105 --><ScalarVariable name="obstacle_8_active" valueReference="285" causality="input" variability="discrete"
+      description="Moving obstacle 8 of 8 (another vessel): true = it is there: the boat re-plans around it every control slot to keep D0 from its hull (predicted at constant velocity); false = ignored">
+      <Boolean start="false"/></ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -221,7 +384,7 @@
       <Unknown index="38"/> <Unknown index="39"/> <Unknown index="40"/> <Unknown index="41"/>
       <Unknown index="42"/> <Unknown index="43"/> <Unknown index="44"/> <Unknown index="45"/>
       <Unknown index="46"/> <Unknown index="47"/> <Unknown index="48"/> <Unknown index="49"/>
-      <Unknown index="50"/> <Unknown index="51"/> <Unknown index="52"/>
+      <Unknown index="50"/> <Unknown index="51"/> <Unknown index="52"/> <Unknown index="53"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="30"/> <Unknown index="31"/> <Unknown index="32"/> <Unknown index="33"/>
@@ -229,7 +392,7 @@
       <Unknown index="38"/> <Unknown index="39"/> <Unknown index="40"/> <Unknown index="41"/>
       <Unknown index="42"/> <Unknown index="43"/> <Unknown index="44"/> <Unknown index="45"/>
       <Unknown index="46"/> <Unknown index="47"/> <Unknown index="48"/> <Unknown index="49"/>
-      <Unknown index="50"/> <Unknown index="51"/> <Unknown index="52"/>
+      <Unknown index="50"/> <Unknown index="51"/> <Unknown index="52"/> <Unknown index="53"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -335,7 +335,7 @@ mod tests {
                 "unit",
             ),
             (
-                "<Unknown index=\"52\"/>\n    </Outputs>",
+                "<Unknown index=\"53\"/>\n    </Outputs>",
                 "</Outputs>",
                 "Outputs",
             ),

@@ -10,8 +10,10 @@
 
 use crate::fmi::{Func, State, Status, StatusKind};
 use crate::logger::{LogSink, Logger};
-use crate::model::{self, Base, GoalIssue, Inputs, Overrides, Resources, VarKey};
-use crate::variables::{self, Causality, Var, VarType, Variable, MAX_THRUSTERS};
+use crate::model::{self, Base, GoalIssue, Inputs, Overrides, Report, Resources, VarKey};
+use crate::variables::{self, Causality, ObstacleField, Var, VarType, Variable, MAX_THRUSTERS};
+use rescue_core::moving::{MovingConfig, Replan};
+use rescue_core::moving_run::{step_vessel_clearance, Aim, Pilot};
 use rescue_core::sim::{SimOutputs, Simulation};
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +40,27 @@ struct Hold {
     arrived: bool,
 }
 
+/// The `obstacle_clearance` output while no moving obstacle is active, m.
+pub const NO_OBSTACLE_CLEARANCE: f64 = 1e9;
+
+/// The moving-harbour host: re-planning every control slot around the moving obstacles and
+/// towards a drifting person ([`Pilot`]), on while an obstacle is active or the person moves.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Moving {
+    /// Over the static obstacles of the built simulation.
+    pilot: Pilot,
+    /// The last communication step ran the moving host (its plan is being tracked).
+    on: bool,
+    /// The slot last re-planned at its boundary.
+    planned: Option<u64>,
+    /// The plan being tracked.
+    plan: Option<Replan>,
+    /// The boat has reached the person (latched until the person is reported elsewhere).
+    arrived: bool,
+    /// Least space-time distance to an active obstacle's hull over the last step, m.
+    clearance: f64,
+}
+
 /// Everything an FMU state holds: the model's whole state, serializable.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ModelData {
@@ -62,6 +85,8 @@ pub struct ModelData {
     goal_applied: Option<[f64; 2]>,
     /// Holding station instead of heading for `goal_applied`.
     hold: Option<Hold>,
+    /// The moving-harbour host (built with the simulation).
+    moving: Option<Moving>,
 }
 
 impl ModelData {
@@ -88,6 +113,7 @@ impl ModelData {
             initial_heading: None,
             goal_applied: None,
             hold: None,
+            moving: None,
         }
     }
 
@@ -102,7 +128,7 @@ impl ModelData {
 enum Value<'a> {
     Real(f64),
     Integer(i32),
-    Boolean,
+    Boolean(bool),
     Str(&'a str),
 }
 
@@ -111,7 +137,7 @@ impl Value<'_> {
         match self {
             Value::Real(_) => VarType::Real,
             Value::Integer(_) => VarType::Integer,
-            Value::Boolean => VarType::Boolean,
+            Value::Boolean(_) => VarType::Boolean,
             Value::Str(_) => VarType::String,
         }
     }
@@ -343,19 +369,23 @@ impl Instance {
             return Err(self.error(f, &why));
         };
         let origin = base.scenario_origin.clone();
-        let goal = Self::effective_goal(&self.data);
+        let goal = Self::requested_goal(&self.data);
         let built = model::build_config(base, &self.data.overrides, Some(goal)).and_then(
             |(config, issue)| {
                 let start = [config.scenario.start[0], config.scenario.start[1]];
+                let pilot = Pilot::new(&config.scenario, MovingConfig::default())
+                    .map_err(|e| e.to_string())?;
                 Ok((
                     Simulation::new(config).map_err(|e| e.to_string())?,
+                    pilot,
                     issue,
                     start,
                 ))
             },
         );
-        let (sim, issue, start) =
+        let (sim, pilot, issue, start) =
             built.map_err(|e| self.error(f, &format!("cannot build the simulation: {e}")))?;
+        let traffic = sim.config().scenario.traffic.len();
         let outputs = sim.outputs();
         if outputs.thrust.len() > MAX_THRUSTERS {
             let msg = format!(
@@ -366,6 +396,13 @@ impl Instance {
         }
         self.logger
             .event(|| format!("simulation built from {origin}"));
+        if traffic > 0 {
+            self.logger.event(|| {
+                format!(
+                    "the scenario's {traffic} [[traffic]] vessel(s) are not moved by the FMU: drive them through the obstacle_k_* inputs"
+                )
+            });
+        }
         let at = format!("({:.3}, {:.3}) m", start[0], start[1]);
         self.data.hold = match issue {
             None => None,
@@ -394,6 +431,14 @@ impl Instance {
         self.data.goal_applied = Some(goal);
         self.data.initial_heading = Some(outputs.state.eta[2]);
         self.data.sim = Some(sim);
+        self.data.moving = Some(Moving {
+            pilot,
+            on: false,
+            planned: None,
+            plan: None,
+            arrived: false,
+            clearance: NO_OBSTACLE_CLEARANCE,
+        });
         self.data.sim_dirty = false;
         self.outputs = Some(outputs);
         Ok(())
@@ -456,11 +501,22 @@ impl Instance {
             self.check_refs(f, vrs, ty, true)?;
             for (i, (vr, value)) in vrs.iter().zip(values.clone()).enumerate() {
                 if let Value::Real(x) = value {
+                    let v = variables::lookup(*vr);
+                    let name = v.map_or("?", |v| v.name);
                     if !x.is_finite() {
-                        let name = variables::lookup(*vr).map_or("?", |v| v.name);
                         return Err(self.error(
                             f,
                             &format!("value[{i}] for {name} is {x}: not a finite number"),
+                        ));
+                    }
+                    if matches!(
+                        v.map(|v| v.var),
+                        Some(Var::Obstacle(_, ObstacleField::Radius))
+                    ) && x <= 0.0
+                    {
+                        return Err(self.error(
+                            f,
+                            &format!("value[{i}] for {name} is {x}: a radius must be > 0 m"),
                         ));
                     }
                 }
@@ -535,6 +591,52 @@ impl Instance {
                     }
                 }
             }
+            (Var::TargetX | Var::TargetY | Var::TargetVx | Var::TargetVy, Value::Real(x)) => {
+                let now = d.time;
+                let mut r = d.inputs.target.map_or_else(
+                    || Report {
+                        position: Self::effective_goal(d),
+                        velocity: [0.0; 2],
+                        time: now,
+                    },
+                    |r| r.rebased(now),
+                );
+                match var {
+                    Var::TargetX => r.position[0] = x,
+                    Var::TargetY => r.position[1] = x,
+                    Var::TargetVx => r.velocity[0] = x,
+                    _ => r.velocity[1] = x,
+                }
+                // Reported away from where it was going to be: another person, not arrived.
+                let tolerance = d
+                    .sim
+                    .as_ref()
+                    .map_or(0.0, |s| s.config().scenario.planner.goal_tolerance);
+                if let (Some(old), Some(m)) = (d.inputs.target, d.moving.as_mut()) {
+                    let p = old.position_at(now);
+                    if (p[0] - r.position[0]).hypot(p[1] - r.position[1]) > tolerance {
+                        m.arrived = false;
+                    }
+                }
+                d.inputs.target = Some(r);
+                if d.state != State::StepComplete {
+                    d.sim_dirty = true;
+                }
+            }
+            (Var::Obstacle(k, field), value) => {
+                let now = d.time;
+                let o = &mut d.inputs.obstacles[usize::from(k)];
+                o.report = o.report.rebased(now);
+                match (field, value) {
+                    (ObstacleField::X, Value::Real(x)) => o.report.position[0] = x,
+                    (ObstacleField::Y, Value::Real(x)) => o.report.position[1] = x,
+                    (ObstacleField::Vx, Value::Real(x)) => o.report.velocity[0] = x,
+                    (ObstacleField::Vy, Value::Real(x)) => o.report.velocity[1] = x,
+                    (ObstacleField::Radius, Value::Real(x)) => o.radius = x,
+                    (ObstacleField::Active, Value::Boolean(b)) => o.active = b,
+                    _ => return Err(format!("{var:?} cannot be set from {value:?}")),
+                }
+            }
             (Var::CurrentX, Value::Real(x)) => d.inputs.current[0] = x,
             (Var::CurrentY, Value::Real(x)) => d.inputs.current[1] = x,
             (Var::DisturbanceX, Value::Real(x)) => d.inputs.disturbance[0] = x,
@@ -564,7 +666,46 @@ impl Instance {
         Ok(())
     }
 
-    /// The goal the simulation heads for: the last one set, else the scenario's.
+    /// Back from the moving host to the static closed loop (no obstacle active, the person not
+    /// moving): the simulation plans again itself, and the goal is taken afresh.
+    fn leave_moving(&mut self, t: f64) {
+        let d = &mut self.data;
+        let (Some(m), Some(sim)) = (d.moving.as_mut(), d.sim.as_mut()) else {
+            return;
+        };
+        if !m.on {
+            return;
+        }
+        m.on = false;
+        m.planned = None;
+        m.plan = None;
+        m.clearance = NO_OBSTACLE_CLEARANCE;
+        sim.release_plan();
+        d.goal_applied = None;
+        self.logger.event(|| {
+            format!("t = {t:.3} s: no moving obstacle active and the person still: static planning")
+        });
+    }
+
+    /// The `target_*` inputs: as last set, else the goal at rest.
+    fn target_input(d: &ModelData) -> Report {
+        d.inputs.target.unwrap_or(Report {
+            position: Self::effective_goal(d),
+            velocity: [0.0; 2],
+            time: d.time,
+        })
+    }
+
+    /// The goal the boat heads for now: the person where they are (once a `target_*` input
+    /// was set), else the goal inputs ([`Self::effective_goal`]).
+    fn requested_goal(d: &ModelData) -> [f64; 2] {
+        match d.inputs.target {
+            Some(r) => r.position_at(d.time),
+            None => Self::effective_goal(d),
+        }
+    }
+
+    /// The goal inputs: the last goal set, else the scenario's.
     fn effective_goal(d: &ModelData) -> [f64; 2] {
         if let Some(g) = d.inputs.goal {
             return g;
@@ -628,6 +769,13 @@ impl Instance {
         let d = &self.data;
         if v.causality == Causality::Output {
             let out = self.outputs.as_ref()?;
+            if v.var == Var::ObstacleClearance {
+                return Some(
+                    d.moving
+                        .as_ref()
+                        .map_or(NO_OBSTACLE_CLEARANCE, |m| m.clearance),
+                );
+            }
             if let (Var::DistanceToGoal, Some(_), Some(g)) = (v.var, &d.hold, d.goal_applied) {
                 // Holding: the distance to the goal input, not to where the boat holds.
                 return Some((out.state.eta[0] - g[0]).hypot(out.state.eta[1] - g[1]));
@@ -637,6 +785,21 @@ impl Instance {
         Some(match v.var {
             Var::GoalX => Self::effective_goal(d)[0],
             Var::GoalY => Self::effective_goal(d)[1],
+            Var::TargetX => Self::target_input(d).position[0],
+            Var::TargetY => Self::target_input(d).position[1],
+            Var::TargetVx => Self::target_input(d).velocity[0],
+            Var::TargetVy => Self::target_input(d).velocity[1],
+            Var::Obstacle(k, field) => {
+                let o = &d.inputs.obstacles[usize::from(k)];
+                match field {
+                    ObstacleField::X => o.report.position[0],
+                    ObstacleField::Y => o.report.position[1],
+                    ObstacleField::Vx => o.report.velocity[0],
+                    ObstacleField::Vy => o.report.velocity[1],
+                    ObstacleField::Radius => o.radius,
+                    ObstacleField::Active => return None,
+                }
+            }
             Var::CurrentX => d.inputs.current[0],
             Var::CurrentY => d.inputs.current[1],
             Var::DisturbanceX => d.inputs.disturbance[0],
@@ -680,6 +843,9 @@ impl Instance {
 
     fn bool_value(&self, v: &Variable) -> Option<bool> {
         match (v.var, &self.data.hold) {
+            (Var::Obstacle(k, ObstacleField::Active), _) => {
+                Some(self.data.inputs.obstacles[usize::from(k)].active)
+            }
             (Var::Arrived, Some(h)) => Some(h.arrived),
             _ => model::output_bool(self.outputs.as_ref()?, v.var),
         }
@@ -764,7 +930,7 @@ impl Instance {
             Func::SetBoolean,
             VarType::Boolean,
             vrs,
-            values.iter().map(|_| Value::Boolean),
+            values.iter().map(|b| Value::Boolean(*b)),
         )
     }
 
@@ -795,7 +961,7 @@ impl Instance {
     /// lies inside an obstacle the boat holds where it was when the goal moved there (fmi2Warning
     /// and a log line on each such change of goal), and sets off once it is moved out.
     fn take_goal(&mut self, t: f64) -> (Option<[f64; 2]>, Status) {
-        let requested = Self::effective_goal(&self.data);
+        let requested = Self::requested_goal(&self.data);
         let d = &mut self.data;
         let changed = d
             .goal_applied
@@ -872,7 +1038,16 @@ impl Instance {
                 }
             }
             let was_arrived = self.arrived();
-            let (goal, status) = self.take_goal(t);
+            let moving = self.data.inputs.target.is_some_and(|r| r.moving())
+                || self.data.inputs.obstacles.iter().any(|o| o.active);
+            let (goal, status) = if moving {
+                self.data.hold = None;
+                (None, Status::Ok)
+            } else {
+                self.leave_moving(t);
+                self.take_goal(t)
+            };
+            let goal_inputs = Self::effective_goal(&self.data);
             let Some(sim) = self.data.sim.as_mut() else {
                 return Err(self.error(f, "no simulation (internal)"));
             };
@@ -880,17 +1055,24 @@ impl Instance {
             // The simulation fails only before it advances (bad inputs), and a state that
             // overflowed cannot be continued: either way the outputs stay at time t.
             let before = self.outputs.take();
-            let result = match sim.step(h, &inputs) {
+            let stepped = if moving {
+                fly_moving(&mut self.data, h, &inputs, goal_inputs)
+            } else {
+                sim.step(h, &inputs).map_err(|e| e.to_string())
+            };
+            let result = match stepped {
                 Ok(out) if model::outputs_finite(&out) => Ok(out),
                 Ok(out) => Err(format!(
                     "the boat's state became non-finite (eta = {:?}, nu = {:?}): the inputs drive it out of range",
                     out.state.eta, out.state.nu
                 )),
-                Err(e) => Err(e.to_string()),
+                Err(e) => Err(e),
             };
             match result {
                 Ok(out) => {
                     let was_collided = before.is_some_and(|o| o.collided);
+                    self.data.time = next;
+                    let out = patch_outputs(&self.data, out);
                     let (d, collided, c) = (out.distance_to_goal, out.collided, out.clearance);
                     self.outputs = Some(out);
                     if self.arrived() && !was_arrived {
@@ -903,7 +1085,6 @@ impl Instance {
                             &format!("fmi2DoStep: t = {next}: the boat is inside an obstacle (clearance {c:.3} m)"),
                         );
                     }
-                    self.data.time = next;
                     self.data.last_successful_time = next;
                     Ok(status)
                 }
@@ -1018,7 +1199,11 @@ impl Instance {
                 return Err(self.error(f, "the FMU state was taken after a fatal error"));
             }
             self.data = state.clone();
-            self.outputs = self.data.sim.as_ref().map(Simulation::outputs);
+            self.outputs = self
+                .data
+                .sim
+                .as_ref()
+                .map(|s| patch_outputs(&self.data, s.outputs()));
             Ok(())
         }))
     }
@@ -1040,6 +1225,95 @@ impl Instance {
         self.enter(f)?;
         crate::snapshot::decode(bytes, crate::GUID).map_err(|e| self.error(f, &e))
     }
+}
+
+/// The outputs as the FMU reports them: while the moving host heads for a person, the distance
+/// to the goal is the distance to the person where they are now, and `arrived` is the host's
+/// latch (within the goal tolerance of the person).
+fn patch_outputs(d: &ModelData, mut out: SimOutputs) -> SimOutputs {
+    if let (Some(m), Some(r)) = (&d.moving, d.inputs.target) {
+        if m.on {
+            let p = r.position_at(d.time);
+            out.distance_to_goal = (out.state.eta[0] - p[0]).hypot(out.state.eta[1] - p[1]);
+            out.arrived = m.arrived;
+        }
+    }
+    out
+}
+
+/// One communication step `h` of the moving host (see [`Moving`]): at every control-slot
+/// boundary (and when it takes over) the vessels are the active obstacles where their inputs put
+/// them now, the aim is the meeting point with the person (intercept) or `goal_inputs`, and the
+/// plan is handed to the simulation's tracking; the slot is flown in internal steps `dt`, each
+/// measured in space-time against the obstacles and checked for arrival at the person.
+fn fly_moving(
+    d: &mut ModelData,
+    h: f64,
+    inputs: &rescue_core::sim::SimInputs,
+    goal_inputs: [f64; 2],
+) -> Result<SimOutputs, String> {
+    let (Some(sim), Some(m)) = (d.sim.as_mut(), d.moving.as_mut()) else {
+        return Err("no simulation (internal)".into());
+    };
+    let cfg = sim.config();
+    let (dt, d0) = (cfg.dt, cfg.scenario.planner.d0);
+    let tolerance = cfg.scenario.planner.goal_tolerance;
+    let snap = 1e-9 * dt;
+    let end = sim.time() + h;
+    let active: Vec<_> = d.inputs.obstacles.iter().filter(|o| o.active).collect();
+    let clock: Vec<_> = active.iter().map(|o| o.vessel_on_clock()).collect();
+    let target = d.inputs.target;
+    m.clearance = f64::INFINITY;
+    let mut out = sim.outputs();
+    loop {
+        let left = end - sim.time();
+        if left <= snap {
+            break;
+        }
+        let now = d.start_time + sim.time();
+        let slot = sim.pending_slot();
+        if !m.on || (slot.is_some() && slot != m.planned) {
+            if let Some(prev) = &m.plan {
+                m.pilot.tracked(sim, prev);
+            }
+            let vessels: Vec<_> = active.iter().map(|o| o.vessel_now(now)).collect();
+            let boat = [out.state.eta[0], out.state.eta[1]];
+            let (aim, drifting) = match target {
+                Some(r) => (
+                    Pilot::aim(sim, Aim::Intercept, boat, r.position_at(now), r.velocity),
+                    r.moving(),
+                ),
+                None => (goal_inputs, false),
+            };
+            let plan = m.pilot.replan(sim, aim, &vessels);
+            if !out.collided {
+                m.pilot
+                    .follow(sim, &plan, aim, drifting && !m.arrived)
+                    .map_err(|e| e.to_string())?;
+            }
+            sim.set_vessels(vessels);
+            m.plan = Some(plan);
+            m.planned = slot;
+            m.on = true;
+        }
+        let piece = sim.until_tick().min(left);
+        let a = (now, [out.state.eta[0], out.state.eta[1]]);
+        out = sim.step(piece, inputs).map_err(|e| e.to_string())?;
+        let b = (now + piece, [out.state.eta[0], out.state.eta[1]]);
+        if !clock.is_empty() {
+            m.clearance = m.clearance.min(step_vessel_clearance(a, b, &clock, d0));
+        }
+        if let Some(r) = target {
+            let p = r.position_at(b.0);
+            if (b.1[0] - p[0]).hypot(b.1[1] - p[1]) <= tolerance && !out.collided {
+                m.arrived = true;
+            }
+        }
+    }
+    if clock.is_empty() {
+        m.clearance = NO_OBSTACLE_CLEARANCE;
+    }
+    Ok(out)
 }
 
 /// The XML start value of a variable as a number.

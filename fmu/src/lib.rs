@@ -35,7 +35,7 @@ mod ffi;
 pub use instance::Instance;
 
 /// The FMU's GUID, as in modelDescription.xml; fmi2Instantiate refuses any other.
-pub const GUID: &str = "{8c4e2f6a-51d3-4b7e-9a0c-3f1d6e5b2a90}";
+pub const GUID: &str = "{b8f0a4a8-afac-448e-aeea-3e02de77c300}";
 
 /// `modelIdentifier`: the binaries are `binaries/linux64/RescueBoat.so` and
 /// `binaries/win64/RescueBoat.dll`.

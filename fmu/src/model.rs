@@ -4,9 +4,10 @@
 //! unset takes its value from the loaded scenario, vessel and [`SimConfig::new`]'s defaults, so
 //! reading a parameter always answers the value the simulation uses.
 
-use crate::variables::Var;
+use crate::variables::{Var, MAX_OBSTACLES};
 use rescue_core::error::Error;
 use rescue_core::flow::{FlowField, FlowMemo};
+use rescue_core::moving::{round_vessel, Vessel};
 use rescue_core::scenario::{Mode, Scenario};
 use rescue_core::sim::{ControlMode, SimConfig, SimInputs, SimOutputs};
 use rescue_core::vessel::{VesselParams, VesselState};
@@ -410,6 +411,92 @@ pub struct Inputs {
     pub disturbance: [f64; 3],
     /// `x_meas, y_meas, psi_meas, u_meas, v_meas, r_meas`.
     pub measured: [f64; 6],
+    /// `target_x, _y, _vx, _vy` once any was set (`None`: the goal inputs are the goal).
+    #[serde(default)]
+    pub target: Option<Report>,
+    /// `obstacle_k_*`, k = 1..[`MAX_OBSTACLES`].
+    #[serde(default)]
+    pub obstacles: [ObstacleInput; MAX_OBSTACLES],
+}
+
+/// A moving thing as the master last reported it: where it was at `time` and its velocity over
+/// ground; between reports the FMU moves it at that velocity (dead reckoning, as for AIS).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Position `[north, east]` at `time`, m.
+    pub position: [f64; 2],
+    /// Velocity over ground `[north, east]`, m/s.
+    pub velocity: [f64; 2],
+    /// The FMU time of the report, s.
+    pub time: f64,
+}
+
+impl Report {
+    /// Where it is at FMU time `t`, m.
+    pub fn position_at(&self, t: f64) -> [f64; 2] {
+        let dt = t - self.time;
+        [
+            self.position[0] + self.velocity[0] * dt,
+            self.position[1] + self.velocity[1] * dt,
+        ]
+    }
+
+    /// The same motion reported afresh at `t` (so that changing one component keeps the rest).
+    pub fn rebased(&self, t: f64) -> Self {
+        Self {
+            position: self.position_at(t),
+            velocity: self.velocity,
+            time: t,
+        }
+    }
+
+    /// Whether it moves (faster than 1 mm/s).
+    pub fn moving(&self) -> bool {
+        self.velocity[0].hypot(self.velocity[1]) > 1e-3
+    }
+}
+
+/// One moving obstacle's inputs (`obstacle_k_*`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObstacleInput {
+    /// Position and velocity as last set.
+    pub report: Report,
+    /// Radius of the round hull, m.
+    pub radius: f64,
+    /// `obstacle_k_active`.
+    pub active: bool,
+}
+
+impl Default for ObstacleInput {
+    fn default() -> Self {
+        Self {
+            report: Report::default(),
+            radius: 1.0,
+            active: false,
+        }
+    }
+}
+
+impl ObstacleInput {
+    /// The obstacle as a vessel seen at FMU time `t`: there, moving at its velocity, times from
+    /// `t` on (what the re-planner and the safety layer take).
+    pub fn vessel_now(&self, t: f64) -> Vessel {
+        round_vessel(
+            self.report.position_at(t),
+            self.report.velocity,
+            self.radius,
+        )
+    }
+
+    /// The obstacle as a vessel on the FMU's clock (its position at FMU time `t` is
+    /// `position_at(t)`), for space-time clearance between two FMU times.
+    pub fn vessel_on_clock(&self) -> Vessel {
+        round_vessel(
+            self.report.position_at(0.0),
+            self.report.velocity,
+            self.radius,
+        )
+    }
 }
 
 impl Inputs {

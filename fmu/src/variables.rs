@@ -151,6 +151,33 @@ pub enum Var {
     Collided,
     SafetyInterventions,
     Replans,
+    ObstacleClearance,
+    TargetX,
+    TargetY,
+    TargetVx,
+    TargetVy,
+    /// Moving obstacle `k` (0-based; `obstacle_{k+1}_*` in the XML), one of its fields.
+    Obstacle(u8, ObstacleField),
+}
+
+/// The number of moving obstacles the FMU takes as inputs (`obstacle_1_*` .. `obstacle_8_*`).
+pub const MAX_OBSTACLES: usize = 8;
+
+/// One field of a moving obstacle's inputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ObstacleField {
+    /// `obstacle_k_x`, m.
+    X,
+    /// `obstacle_k_y`, m.
+    Y,
+    /// `obstacle_k_vx`, m/s.
+    Vx,
+    /// `obstacle_k_vy`, m/s.
+    Vy,
+    /// `obstacle_k_radius`, m.
+    Radius,
+    /// `obstacle_k_active`.
+    Active,
 }
 
 /// One row of the table: what modelDescription.xml says about a variable.
@@ -214,6 +241,20 @@ const fn input(
         initial: None,
         start: Some(start),
         unit: Some(unit),
+    }
+}
+
+const fn bool_input(var: Var, name: &'static str, vr: u32) -> Variable {
+    Variable {
+        var,
+        name,
+        vr,
+        ty: VarType::Boolean,
+        causality: Causality::Input,
+        variability: Variability::Discrete,
+        initial: None,
+        start: Some("false"),
+        unit: None,
     }
 }
 
@@ -322,6 +363,331 @@ pub const VARIABLES: &[Variable] = &[
     flag(Var::Collided, "collided", 120),
     counter(Var::SafetyInterventions, "safety_interventions", 121),
     counter(Var::Replans, "replans", 122),
+    output(Var::ObstacleClearance, "obstacle_clearance", 123, "m"),
+    input(Var::TargetX, "target_x", 200, "40", "m"),
+    input(Var::TargetY, "target_y", 201, "40", "m"),
+    input(Var::TargetVx, "target_vx", 202, "0", "m/s"),
+    input(Var::TargetVy, "target_vy", 203, "0", "m/s"),
+    input(
+        Var::Obstacle(0, ObstacleField::X),
+        "obstacle_1_x",
+        210,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(0, ObstacleField::Y),
+        "obstacle_1_y",
+        211,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(0, ObstacleField::Vx),
+        "obstacle_1_vx",
+        212,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(0, ObstacleField::Vy),
+        "obstacle_1_vy",
+        213,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(0, ObstacleField::Radius),
+        "obstacle_1_radius",
+        214,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(0, ObstacleField::Active),
+        "obstacle_1_active",
+        215,
+    ),
+    input(
+        Var::Obstacle(1, ObstacleField::X),
+        "obstacle_2_x",
+        220,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(1, ObstacleField::Y),
+        "obstacle_2_y",
+        221,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(1, ObstacleField::Vx),
+        "obstacle_2_vx",
+        222,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(1, ObstacleField::Vy),
+        "obstacle_2_vy",
+        223,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(1, ObstacleField::Radius),
+        "obstacle_2_radius",
+        224,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(1, ObstacleField::Active),
+        "obstacle_2_active",
+        225,
+    ),
+    input(
+        Var::Obstacle(2, ObstacleField::X),
+        "obstacle_3_x",
+        230,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(2, ObstacleField::Y),
+        "obstacle_3_y",
+        231,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(2, ObstacleField::Vx),
+        "obstacle_3_vx",
+        232,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(2, ObstacleField::Vy),
+        "obstacle_3_vy",
+        233,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(2, ObstacleField::Radius),
+        "obstacle_3_radius",
+        234,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(2, ObstacleField::Active),
+        "obstacle_3_active",
+        235,
+    ),
+    input(
+        Var::Obstacle(3, ObstacleField::X),
+        "obstacle_4_x",
+        240,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(3, ObstacleField::Y),
+        "obstacle_4_y",
+        241,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(3, ObstacleField::Vx),
+        "obstacle_4_vx",
+        242,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(3, ObstacleField::Vy),
+        "obstacle_4_vy",
+        243,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(3, ObstacleField::Radius),
+        "obstacle_4_radius",
+        244,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(3, ObstacleField::Active),
+        "obstacle_4_active",
+        245,
+    ),
+    input(
+        Var::Obstacle(4, ObstacleField::X),
+        "obstacle_5_x",
+        250,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(4, ObstacleField::Y),
+        "obstacle_5_y",
+        251,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(4, ObstacleField::Vx),
+        "obstacle_5_vx",
+        252,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(4, ObstacleField::Vy),
+        "obstacle_5_vy",
+        253,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(4, ObstacleField::Radius),
+        "obstacle_5_radius",
+        254,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(4, ObstacleField::Active),
+        "obstacle_5_active",
+        255,
+    ),
+    input(
+        Var::Obstacle(5, ObstacleField::X),
+        "obstacle_6_x",
+        260,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(5, ObstacleField::Y),
+        "obstacle_6_y",
+        261,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(5, ObstacleField::Vx),
+        "obstacle_6_vx",
+        262,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(5, ObstacleField::Vy),
+        "obstacle_6_vy",
+        263,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(5, ObstacleField::Radius),
+        "obstacle_6_radius",
+        264,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(5, ObstacleField::Active),
+        "obstacle_6_active",
+        265,
+    ),
+    input(
+        Var::Obstacle(6, ObstacleField::X),
+        "obstacle_7_x",
+        270,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(6, ObstacleField::Y),
+        "obstacle_7_y",
+        271,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(6, ObstacleField::Vx),
+        "obstacle_7_vx",
+        272,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(6, ObstacleField::Vy),
+        "obstacle_7_vy",
+        273,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(6, ObstacleField::Radius),
+        "obstacle_7_radius",
+        274,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(6, ObstacleField::Active),
+        "obstacle_7_active",
+        275,
+    ),
+    input(
+        Var::Obstacle(7, ObstacleField::X),
+        "obstacle_8_x",
+        280,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(7, ObstacleField::Y),
+        "obstacle_8_y",
+        281,
+        "0",
+        "m",
+    ),
+    input(
+        Var::Obstacle(7, ObstacleField::Vx),
+        "obstacle_8_vx",
+        282,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(7, ObstacleField::Vy),
+        "obstacle_8_vy",
+        283,
+        "0",
+        "m/s",
+    ),
+    input(
+        Var::Obstacle(7, ObstacleField::Radius),
+        "obstacle_8_radius",
+        284,
+        "1",
+        "m",
+    ),
+    bool_input(
+        Var::Obstacle(7, ObstacleField::Active),
+        "obstacle_8_active",
+        285,
+    ),
 ];
 
 /// The number of thrusters the FMU exposes (`thrust_1..3`, `thrust_cont_1..3`).

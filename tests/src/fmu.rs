@@ -488,6 +488,14 @@ impl Instance {
         unsafe { (api().set_integer)(self.c, vrs.as_ptr(), vrs.len(), vals.as_ptr()) }
     }
 
+    /// fmi2SetBoolean of (vr, value) pairs.
+    pub fn set_booleans(&self, pairs: &[(c_uint, bool)]) -> c_int {
+        let vrs: Vec<c_uint> = pairs.iter().map(|p| p.0).collect();
+        let vals: Vec<c_int> = pairs.iter().map(|p| c_int::from(p.1)).collect();
+        // SAFETY: live instance, arrays of pairs.len().
+        unsafe { (api().set_boolean)(self.c, vrs.as_ptr(), vrs.len(), vals.as_ptr()) }
+    }
+
     /// fmi2SetString of one value.
     pub fn set_string(&self, vr: c_uint, value: &str) -> c_int {
         let v = cs(value);

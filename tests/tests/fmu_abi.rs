@@ -876,11 +876,17 @@ fn start_values_in_the_xml_are_the_values_in_use_on_the_default_scenario() {
                     v.name
                 );
             }
+            "Boolean" => {
+                let (s, got) = i.get_booleans(&[v.vr]);
+                assert_eq!(s, OK);
+                assert_eq!(got[0].to_string(), start, "{}", v.name);
+            }
             other => panic!("unexpected start on a {other}"),
         }
         checked += 1;
     }
-    assert_eq!(checked, 29, "every parameter and input has a start value");
+    // 29, then the moving harbour's 4 target and 8 × 6 obstacle inputs.
+    assert_eq!(checked, 81, "every parameter and input has a start value");
 }
 
 /// Sets a force that drives the state out of the numbers and steps from `t` by 0.1 s until a
