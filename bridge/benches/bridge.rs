@@ -142,6 +142,7 @@ fn thruster_loop_jitter() {
         thruster_output: ThrusterOutput::ActuatorTarget,
         arrive_radius: 2.0,
         margin: 1.5,
+        ais_margin: 1.0,
         summary: None,
         quiet: true,
         signing: Default::default(),

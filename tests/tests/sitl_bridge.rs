@@ -51,6 +51,7 @@ fn args(vehicle: String, control: Control, until: Until) -> Args {
         thruster_output: ThrusterOutput::Auto,
         arrive_radius: 2.0,
         margin: 1.5,
+        ais_margin: 1.0,
         summary: None,
         quiet: true,
         signing: Default::default(),

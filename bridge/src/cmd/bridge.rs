@@ -14,6 +14,7 @@ use rescue_core::vessel::VesselParams;
 use rescue_core::Vec3;
 use tokio::sync::watch;
 
+use crate::gcs::moving::{MovingSession, PictureConfig};
 use crate::gcs::plan::{mission_plan, plan_waypoints, MarginReport, PlannedPath};
 use crate::gcs::run::{drive, DriverOptions, Outcome};
 use crate::gcs::session::{
@@ -66,6 +67,9 @@ pub struct Args {
     /// mission keeps the planned points there, and the plan line says so with the numbers.
     #[arg(long, default_value_t = 1.5)]
     pub margin: f64,
+    /// A moving scenario: added to each AIS vessel's radius (its dimensions), m.
+    #[arg(long, default_value_t = 1.0)]
+    pub ais_margin: f64,
     /// Write the run's summary (report, track, events) as JSON here.
     #[arg(long)]
     pub summary: Option<PathBuf>,
@@ -79,6 +83,13 @@ pub struct Args {
 
 fn parse_home(s: &str) -> Result<Geodetic, String> {
     s.parse::<Geodetic>().map_err(|e| e.to_string())
+}
+
+/// Whether `scenario` moves: traffic, a person in the water or a current (the moving harbour).
+pub fn is_moving(scenario: &Scenario) -> bool {
+    !scenario.traffic.is_empty()
+        || scenario.target.is_some()
+        || scenario.current_velocity() != [0.0, 0.0]
 }
 
 /// A scenario read from a file, with its file's directory (for the vessel path).
@@ -163,6 +174,18 @@ pub fn prepare_scenario(
     if !(args.margin >= 0.0 && args.margin.is_finite()) {
         return Err(format!("--margin {}: must be ≥ 0", args.margin));
     }
+    if !(args.ais_margin >= 0.0 && args.ais_margin.is_finite()) {
+        return Err(format!("--ais-margin {}: must be ≥ 0", args.ais_margin));
+    }
+    let moving = is_moving(&scenario);
+    if moving && args.control == Control::Mission && args.until == Until::Uploaded {
+        return Err(format!(
+            "scenario {:?} moves (traffic, a person or a current): mission control steers the \
+             boat in GUIDED and uploads no mission, so --until uploaded cannot be met; use \
+             --until arrived",
+            scenario.name
+        ));
+    }
     if !args.vehicle.is_empty() {
         // a bad address is bad input: say so before planning
         args.vehicle
@@ -204,7 +227,16 @@ pub fn prepare_scenario(
         };
         Ok((mission_plan(datum, &p.waypoints), Some(info)))
     }));
+    let track = match args.control {
+        Control::Thrusters if moving => Some(TrackController::new(
+            &scenario,
+            ResponseMap::generic(),
+            &vessel.clone().unwrap_or_else(VesselParams::otter),
+        )?),
+        _ => None,
+    };
     let controller: Option<Box<dyn ThrustController>> = match args.control {
+        Control::Thrusters if moving => None, // the moving pilot's tracking (gcs::moving)
         // the vessel file only says how the actuators are wired; what they do to the boat is
         // identified while driving (gcs::track)
         Control::Thrusters => Some(Box::new(TrackController::new(
@@ -217,6 +249,26 @@ pub fn prepare_scenario(
     let field = planned.field.clone();
     let clearance = Box::new(move |p: &Vec3| field.clearance(p));
     let mut session = Session::new(scfg, mission, controller, Some(clearance));
+    if moving {
+        let cfg = PictureConfig {
+            margin_m: args.ais_margin,
+            ..PictureConfig::default()
+        };
+        session.set_moving(MovingSession::new(&scenario, cfg, track)?);
+        session.note(
+            Duration::ZERO,
+            format!(
+                "moving scenario {:?}: traffic and the person from AIS (vessels: radius from \
+                 their dimensions + {:.1} m; the AIS-SART is the target), re-planned online; {}",
+                scenario.name,
+                args.ais_margin,
+                match args.control {
+                    Control::Mission => "GUIDED position targets, no mission upload",
+                    Control::Thrusters => "thruster commands streamed",
+                }
+            ),
+        );
+    }
     session.note(
         Duration::ZERO,
         format!(

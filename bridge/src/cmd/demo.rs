@@ -90,6 +90,7 @@ fn bridge_args(control: Control, rate: f64, quiet: bool) -> BridgeArgs {
         thruster_output: ThrusterOutput::ActuatorTarget,
         arrive_radius: 2.0,
         margin: 1.5,
+        ais_margin: 1.0,
         summary: None,
         quiet,
         signing: Default::default(),

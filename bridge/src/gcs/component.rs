@@ -9,9 +9,13 @@
 //!
 //! **The operator wins.** Every message a ground station sends through the bridge is read by
 //! [`operator_action`]: a mode change away from the bridge's run mode, a disarm, HOLD, RTL, a
-//! reposition or manual input means the person took control, and the bridge stops commanding
+//! reposition, a GUIDED position target or manual input means the person took control, and the
+//! bridge stops commanding
 //! until they start the mission again (MISSION_START, or the run mode itself); a new or cleared
 //! mission ends a mission-control run that can no longer reach its goal with its own mission.
+//! What a ground station addresses to the bridge's component itself ([`for_bridge`]: a
+//! DO_REPOSITION or SET_POSITION_TARGET_GLOBAL_INT for component 191) is not the operator
+//! taking the boat: it sets the rescue's target (a moving scenario) and stays in the bridge.
 
 // MAVProxy's `mode HOLD` still sends the superseded SET_MODE: reading it is the point.
 #![allow(deprecated)]
@@ -63,6 +67,18 @@ impl BridgeComponent {
     }
 }
 
+/// Whether a ground station addressed `msg` to the bridge's own component ([`BRIDGE_COMPONENT_ID`]):
+/// a command or a position target for the bridge (a new target for the rescue), not for the
+/// vehicle.
+pub fn for_bridge(msg: &MavMessage) -> bool {
+    match msg {
+        MavMessage::COMMAND_LONG(c) => c.target_component == BRIDGE_COMPONENT_ID,
+        MavMessage::COMMAND_INT(c) => c.target_component == BRIDGE_COMPONENT_ID,
+        MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => m.target_component == BRIDGE_COMPONENT_ID,
+        _ => false,
+    }
+}
+
 /// What an operator's message means to the bridge.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum OperatorAction {
@@ -102,10 +118,14 @@ pub fn operator_action(
         _ => None,
     };
     match msg {
-        MavMessage::COMMAND_LONG(c) if ours(c.target_system) => {
+        MavMessage::COMMAND_LONG(c)
+            if ours(c.target_system) && c.target_component != BRIDGE_COMPONENT_ID =>
+        {
             command(c.command, c.param1, c.param2)
         }
-        MavMessage::COMMAND_INT(c) if ours(c.target_system) => {
+        MavMessage::COMMAND_INT(c)
+            if ours(c.target_system) && c.target_component != BRIDGE_COMPONENT_ID =>
+        {
             command(c.command, c.param1, c.param2)
         }
         MavMessage::SET_MODE(m) if ours(m.target_system) => Some(mode_change(m.custom_mode)),
@@ -134,6 +154,16 @@ pub fn operator_action(
         }
         MavMessage::MANUAL_CONTROL(m) if ours(m.target) => {
             Some(TookControl("manual control".into()))
+        }
+        // GUIDED position targets for the vehicle (for the bridge's component they set the
+        // rescue's target instead: `for_bridge`)
+        MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m)
+            if ours(m.target_system) && m.target_component != BRIDGE_COMPONENT_ID =>
+        {
+            Some(TookControl("position target (GUIDED)".into()))
+        }
+        MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) if ours(m.target_system) => {
+            Some(TookControl("position target (GUIDED)".into()))
         }
         _ => None,
     }

@@ -10,6 +10,8 @@
 //! - [`waypoints`]: path → waypoints whose segments stay clear of obstacles.
 //! - [`mission`]: mission items (waypoints, the home slot).
 //! - [`plan`]: scenario → planned path → waypoints → mission items about home.
+//! - [`moving`]: a moving scenario: the traffic and the person from AIS (`AIS_VESSEL`, the
+//!   AIS-SART), the core's online re-planner among them.
 //! - [`ready`]: is the vehicle ready (booted, fix, EKF position, home, a position)?
 //! - [`rates`]: are the asked-for streams delivered (measured on the vehicle's clock)?
 //! - [`session`]: one run as a pure state machine: mission and thruster control, link loss.
@@ -21,6 +23,7 @@ pub mod command;
 pub mod component;
 pub mod harness;
 pub mod mission;
+pub mod moving;
 pub mod plan;
 pub mod rates;
 pub mod ready;

@@ -291,8 +291,18 @@ pub async fn drive(
             } => {
                 // the person at the ground station wins: the session reads what they decide
                 out = session.on_operator(now, &inc.message);
+                // what is addressed to the bridge itself (a new target) stays here, answered
+                let replies = session.take_gcs_replies();
+                if let Some(g) = &gcs {
+                    let vsys = session.vehicle().identity.map_or(1, |i| i.system_id);
+                    for m in &replies {
+                        g.send(vsys, BRIDGE_COMPONENT_ID, m).await;
+                    }
+                }
                 let s = inc.header.system_id.min(255) as u8;
-                if vehicle.send(s, inc.header.component_id, &inc.message).await > 0 {
+                if !super::component::for_bridge(&inc.message)
+                    && vehicle.send(s, inc.header.component_id, &inc.message).await > 0
+                {
                     routed.1 += 1;
                 }
             }

@@ -20,9 +20,14 @@
 use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavMessage, MavMissionResult, MavResult, MavSeverity, MISSION_ITEM_INT_DATA,
-    RC_CHANNELS_OVERRIDE_DATA, SET_ACTUATOR_CONTROL_TARGET_DATA,
+    MavCmd, MavFrame, MavMessage, MavMissionResult, MavResult, MavSeverity, PositionTargetTypemask,
+    AIS_VESSEL_DATA, COMMAND_ACK_DATA, MISSION_ITEM_INT_DATA, RC_CHANNELS_OVERRIDE_DATA,
+    SET_ACTUATOR_CONTROL_TARGET_DATA, SET_POSITION_TARGET_GLOBAL_INT_DATA,
 };
+
+/// SET_POSITION_TARGET_* `type_mask` of a position only: velocity, acceleration, yaw and yaw
+/// rate ignored, x, y and z used (0x0DF8).
+pub const POSITION_ONLY: u16 = 0x0DF8;
 use mavlink::MavHeader;
 use rescue_core::Vec3;
 use serde::Serialize;
@@ -30,6 +35,7 @@ use serde::Serialize;
 use super::command::{CommandConfig, CommandRequest, CommandStatus};
 use super::component::{operator_action, OperatorAction};
 use super::mission::mission_items;
+use super::moving::{AisUpdate, MovingSession, Source};
 use super::rates::{RateMonitor, RateRequest};
 use super::upload::{MissionUpload, UploadConfig, UploadError, UploadStats, UploadStatus};
 use super::vehicle::{mode, LinkState, VehicleView, LINK_TIMEOUT};
@@ -329,6 +335,8 @@ pub struct SessionReport {
     pub positions_dropped: u64,
     /// Where the boat was when the plan was made, local NED about the datum, m.
     pub plan_start: Option<[f64; 2]>,
+    /// A moving scenario: AIS, re-plans, GUIDED targets.
+    pub moving: Option<super::moving::MovingReport>,
 }
 
 #[derive(Debug)]
@@ -401,6 +409,11 @@ pub struct Session {
     plan_info: Option<PlanInfo>,
     /// What the operator did to take control, and when, while they have it.
     operator: Option<(String, Duration)>,
+    /// A moving scenario ([`Session::set_moving`]): traffic and person from AIS, re-planned
+    /// online; mission control steers in GUIDED instead of uploading a mission.
+    moving: Option<Box<MovingSession>>,
+    /// Replies to the ground station (acks of what it asked the bridge itself).
+    gcs_out: Vec<MavMessage>,
 }
 
 impl std::fmt::Debug for Session {
@@ -472,7 +485,33 @@ impl Session {
             texts_mark: 0,
             plan_info: None,
             operator: None,
+            moving: None,
+            gcs_out: Vec::new(),
         }
+    }
+
+    /// Makes this a moving-scenario run (see [`super::moving`]): AIS from both links becomes
+    /// the traffic and the person, the boat re-plans online; mission control steers the vehicle
+    /// in GUIDED with SET_POSITION_TARGET_GLOBAL_INT (no mission is uploaded), thruster control
+    /// streams the moving pilot's commands.
+    pub fn set_moving(&mut self, moving: MovingSession) {
+        if self.cfg.control == Control::Mission {
+            // GUIDED needs a fresh position for every target, more often than AUTO's picture
+            self.rates = RateMonitor::new(&[(stream::GLOBAL_POSITION_INT, 10.0)]);
+        }
+        self.report.moving = Some(moving.report());
+        self.moving = Some(Box::new(moving));
+    }
+
+    /// The moving part of the run, if it is one.
+    pub fn moving(&self) -> Option<&MovingSession> {
+        self.moving.as_deref()
+    }
+
+    /// Drains the replies to the ground station (COMMAND_ACKs of commands addressed to the
+    /// bridge's component).
+    pub fn take_gcs_replies(&mut self) -> Vec<MavMessage> {
+        std::mem::take(&mut self.gcs_out)
     }
 
     /// The planned path behind the mission, once planned from where the boat was.
@@ -542,9 +581,25 @@ impl Session {
         self.view.identity.is_some_and(|i| i.has_home_slot())
     }
 
+    /// The goal now and how near its estimate counts as arrived: the scenario's goal, or in a
+    /// moving run the person as the bridge predicts them ([`MovingSession::goal`]).
+    fn goal_now(&self, now: Duration) -> ([f64; 2], f64) {
+        match &self.moving {
+            Some(m) => m.goal(now, self.cfg.goal_tolerance),
+            None => (self.cfg.goal, self.cfg.goal_tolerance),
+        }
+    }
+
+    fn distance_to_goal_at(&self, now: Duration) -> f64 {
+        let t = &self.view.telemetry;
+        let g = self.goal_now(now).0;
+        (t.x - g[0]).hypot(t.y - g[1])
+    }
+
     fn distance_to_goal(&self) -> f64 {
         let t = &self.view.telemetry;
-        (t.x - self.cfg.goal[0]).hypot(t.y - self.cfg.goal[1])
+        let now = t.position_at.unwrap_or_default();
+        self.distance_to_goal_at(now)
     }
 
     fn event(&mut self, now: Duration, warning: bool, text: impl Into<String>) {
@@ -565,6 +620,7 @@ impl Session {
 
     fn run_mode(&self) -> u32 {
         match self.cfg.control {
+            Control::Mission if self.moving.is_some() => mode::GUIDED,
             Control::Mission => mode::AUTO,
             Control::Thrusters => mode::MANUAL,
         }
@@ -722,6 +778,11 @@ impl Session {
             self.stage = Stage::Resync(now);
             return Vec::new();
         }
+        if self.moving.is_some() {
+            // no mission: the boat is steered online from where it is
+            self.report.plan_start = Some(here);
+            return self.start_arm(now);
+        }
         if let Some(mut b) = self.builder.take() {
             let datum = self.view.datum.expect("ready implies a datum");
             match b(datum, here) {
@@ -795,6 +856,9 @@ impl Session {
     fn start_run(&mut self, now: Duration) -> Vec<MavMessage> {
         self.holding = false;
         let what = match self.cfg.control {
+            Control::Mission if self.moving.is_some() => {
+                "GUIDED: steering with position targets from the online re-plan"
+            }
             Control::Mission => "AUTO: following the mission",
             Control::Thrusters => "driving the thrusters",
         };
@@ -1007,6 +1071,9 @@ impl Session {
         if self.view.telemetry.position_count > positions {
             self.on_position(now);
         }
+        if let MavMessage::AIS_VESSEL(a) = msg {
+            self.on_ais(now, a, Source::Vehicle);
+        }
         if heartbeat && was == LinkState::Lost {
             self.report.link_recoveries += 1;
             self.event(now, false, "vehicle is back");
@@ -1143,6 +1210,13 @@ impl Session {
             if let Some(c) = self.controller.as_mut() {
                 c.reset();
             }
+            if let Some(tc) = self.moving.as_mut().and_then(|m| m.pilot.track.as_mut()) {
+                tc.reset();
+            }
+        }
+        if let Some(m) = self.moving.as_mut() {
+            m.clock.sample(now, t.time_s);
+            m.watch(now, [t.x, t.y]);
         }
         let went_back = t.time_s < self.last_vehicle_time - 0.5;
         let gap = t.time_s - self.last_vehicle_time;
@@ -1272,6 +1346,13 @@ impl Session {
         if self.finished() || self.view.identity.is_none() {
             return Vec::new();
         }
+        if let MavMessage::AIS_VESSEL(a) = msg {
+            self.on_ais(now, a, Source::GroundStation);
+            return Vec::new();
+        }
+        if self.bridge_command(now, msg) {
+            return Vec::new();
+        }
         let Some(action) = operator_action(msg, self.target().0, self.run_mode()) else {
             return Vec::new();
         };
@@ -1353,6 +1434,7 @@ impl Session {
         );
         match self.stage {
             // an upload the operator interrupted (or never acknowledged) starts again
+            Stage::Operator if self.moving.is_some() => self.start_arm(now),
             Stage::Operator if !self.report.uploaded || self.upload_cut => self.start_upload(now),
             Stage::Operator => self.start_arm(now),
             _ => Vec::new(),
@@ -1360,6 +1442,10 @@ impl Session {
     }
 
     fn step_resync(&mut self, now: Duration, since: Duration) -> Vec<MavMessage> {
+        if self.moving.is_some() {
+            self.event(now, false, "vehicle is back; steering it again");
+            return self.start_arm(now);
+        }
         let want = self.plan.waypoints.len() as u16;
         if self.upload_cut {
             // the vehicle may hold as many items as ours (the upload got through, its ACK did
@@ -1394,12 +1480,24 @@ impl Session {
 
     fn step_run(&mut self, now: Duration) -> Vec<MavMessage> {
         let t = self.view.telemetry;
-        let arrived = t.has_position && self.distance_to_goal() <= self.cfg.goal_tolerance;
+        let (goal, within) = self.goal_now(now);
+        let arrived = t.has_position && self.distance_to_goal_at(now) <= within;
         if arrived {
             self.report.arrived = true;
             self.report.arrival_time_s = Some(secs(now));
-            let d = self.distance_to_goal();
-            self.event(now, false, format!("arrived: {d:.2} m from the goal"));
+            let d = self.distance_to_goal_at(now);
+            let what = match self
+                .moving
+                .as_ref()
+                .map(|m| m.picture.person(m.clock.now(now).unwrap_or(0.0)))
+            {
+                Some(Some((_, _, u))) => format!(
+                    "the person (predicted at N {:.1} E {:.1}, AIS error ≤ {u:.2} m)",
+                    goal[0], goal[1]
+                ),
+                _ => "the goal".to_string(),
+            };
+            self.event(now, false, format!("arrived: {d:.2} m from {what}"));
             let out = self.stop_messages(now);
             // a run whose track crossed an obstacle is never met
             let met = self.cfg.until == Until::Arrived && !self.report.collided;
@@ -1422,7 +1520,7 @@ impl Session {
             return Vec::new();
         }
         if self.cfg.control == Control::Mission {
-            return Vec::new();
+            return self.steer_guided(now);
         }
         if let Some(why) = self.feedback_problem(now) {
             if !self.holding {
@@ -1443,14 +1541,234 @@ impl Session {
             self.holding = false;
             self.event(now, false, "feedback fresh again: closing the loop");
         }
-        let cmd = match self.controller.as_mut() {
-            Some(c) => {
-                let (u, v) = t.body_velocity();
-                c.command(t.time_s, [t.x, t.y, t.psi], [u, v, t.r])
-            }
-            None => self.zero_command(),
+        if self.moving.is_some() {
+            self.replan(now);
+        }
+        let (u, v) = t.body_velocity();
+        let cmd = match (
+            self.controller.as_mut(),
+            self.moving.as_mut().and_then(|m| m.pilot.track.as_mut()),
+        ) {
+            (_, Some(c)) => c.command(t.time_s, [t.x, t.y, t.psi], [u, v, t.r]),
+            (Some(c), None) => c.command(t.time_s, [t.x, t.y, t.psi], [u, v, t.r]),
+            (None, None) => self.zero_command(),
         };
         self.thrust_message(now, &cmd).into_iter().collect()
+    }
+
+    /// A moving run: drops stale tracks and re-plans when a slot of vehicle time has passed,
+    /// from the boat's latest position. Returns whether it re-planned.
+    fn replan(&mut self, now: Duration) -> bool {
+        let t = self.view.telemetry;
+        let Some(m) = self.moving.as_mut() else {
+            return false;
+        };
+        let Some(vnow) = m.clock.now(now) else {
+            return false;
+        };
+        let gone = m.picture.prune(vnow);
+        let due = t.has_position && m.pilot.due(vnow);
+        if due {
+            m.pilot.replan(vnow, [t.x, t.y], [t.vx, t.vy], &m.picture);
+        }
+        self.report.moving = Some(m.report());
+        for g in gone {
+            self.event(
+                now,
+                true,
+                format!(
+                    "AIS {} {}: no report for {:.0} s, dropped",
+                    if g.sart { "AIS-SART" } else { "vessel" },
+                    g.mmsi,
+                    vnow - g.at_s
+                ),
+            );
+        }
+        due
+    }
+
+    /// Mission control in a moving run: GUIDED position targets from every re-plan
+    /// ([`super::moving::MovingPilot::carrot`]), the scenario's speed with DO_CHANGE_SPEED (again
+    /// every 5 s: its ack is not waited for). Holds the last target while positions are stale.
+    fn steer_guided(&mut self, now: Duration) -> Vec<MavMessage> {
+        if self.moving.is_none() {
+            return Vec::new();
+        }
+        let (sys, comp) = self.target();
+        let mut out = Vec::new();
+        let fresh = self
+            .view
+            .telemetry
+            .position_at
+            .is_some_and(|a| now.saturating_sub(a) <= self.cfg.stale_after);
+        let speed = self.moving.as_ref().map_or(1.0, |m| m.pilot.cruise());
+        let Some(m) = self.moving.as_mut() else {
+            return out;
+        };
+        if m.speed_sent
+            .is_none_or(|t| now >= t + Duration::from_secs(5))
+        {
+            m.speed_sent = Some(now);
+            out.extend(
+                CommandRequest::new(
+                    MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+                    [1.0, speed as f32, -1.0, 0.0, 0.0, 0.0, 0.0],
+                    sys,
+                    comp,
+                    self.cfg.command,
+                )
+                .start(now),
+            );
+        }
+        if !fresh || !self.replan(now) {
+            return out;
+        }
+        let Some(datum) = self.view.datum else {
+            return out;
+        };
+        let Some(m) = self.moving.as_mut() else {
+            return out;
+        };
+        let Some(c) = m.pilot.carrot() else {
+            return out;
+        };
+        let g = crate::geo::LocalFrame::new(datum).to_geodetic([c[0], c[1], 0.0]);
+        m.targets_sent += 1;
+        out.push(MavMessage::SET_POSITION_TARGET_GLOBAL_INT(
+            SET_POSITION_TARGET_GLOBAL_INT_DATA {
+                time_boot_ms: (m.clock.now(now).unwrap_or(0.0) * 1000.0) as u32,
+                lat_int: g.lat_e7(),
+                lon_int: g.lon_e7(),
+                alt: 0.0,
+                // a position only: velocity, acceleration, yaw and yaw rate ignored (not z:
+                // ArduPilot reads any position bit as "no position")
+                type_mask: PositionTargetTypemask::from_bits_truncate(POSITION_ONLY),
+                target_system: sys,
+                target_component: comp,
+                coordinate_frame: MavFrame::MAV_FRAME_GLOBAL,
+                ..Default::default()
+            },
+        ));
+        self.report.moving = Some(m.report());
+        out
+    }
+
+    /// An AIS_VESSEL from `source`: into the picture (a bad one is counted, and said once).
+    fn on_ais(&mut self, now: Duration, a: &AIS_VESSEL_DATA, source: Source) {
+        let Some(datum) = self.view.datum else {
+            return; // no frame yet to place it in
+        };
+        let Some(m) = self.moving.as_mut() else {
+            return;
+        };
+        let vnow = m.clock.now(now).unwrap_or(0.0);
+        let frame = crate::geo::LocalFrame::new(datum);
+        let refused_before = m.picture.refused;
+        let r = m.picture.on_ais(vnow, &frame, a, source);
+        self.report.moving = Some(m.report());
+        match r {
+            Ok(AisUpdate::New(t)) => {
+                let what = if t.sart {
+                    "AIS-SART (the person)".to_string()
+                } else {
+                    format!(
+                        "vessel {}, hull radius {:.0} m",
+                        t.name.as_deref().unwrap_or("(no name)"),
+                        t.radius_m
+                    )
+                };
+                let sog = t.velocity[0].hypot(t.velocity[1]);
+                self.event(
+                    now,
+                    false,
+                    format!(
+                        "AIS {} {what} at N {:.1} E {:.1}, {sog:.2} m/s{}",
+                        t.mmsi,
+                        t.position[0],
+                        t.position[1],
+                        match source {
+                            Source::Vehicle => "",
+                            Source::GroundStation => " (from the ground station)",
+                        }
+                    ),
+                );
+            }
+            Ok(_) => {}
+            Err(e) if refused_before == 0 => {
+                self.event(now, true, format!("{e}; ignored (said once)"));
+            }
+            Err(_) => {}
+        }
+    }
+
+    /// A message a ground station addressed to the bridge's own component: a new target
+    /// (SET_POSITION_TARGET_GLOBAL_INT, or DO_REPOSITION as COMMAND_INT or COMMAND_LONG, acked).
+    /// Returns false when the message is not for the bridge.
+    fn bridge_command(&mut self, now: Duration, msg: &MavMessage) -> bool {
+        use super::component::BRIDGE_COMPONENT_ID as ME;
+        let (lat_e7, lon_e7, ack) = match msg {
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) if m.target_component == ME => {
+                if m.type_mask.bits() & 0x7 != 0 {
+                    return true; // no position: nothing to take
+                }
+                (m.lat_int, m.lon_int, None)
+            }
+            MavMessage::COMMAND_INT(c) if c.target_component == ME => {
+                if c.command != MavCmd::MAV_CMD_DO_REPOSITION {
+                    self.ack_gcs(c.command, MavResult::MAV_RESULT_UNSUPPORTED);
+                    return true;
+                }
+                (c.x, c.y, Some(c.command))
+            }
+            MavMessage::COMMAND_LONG(c) if c.target_component == ME => {
+                if c.command != MavCmd::MAV_CMD_DO_REPOSITION {
+                    self.ack_gcs(c.command, MavResult::MAV_RESULT_UNSUPPORTED);
+                    return true;
+                }
+                let e7 = |d: f32| {
+                    if d.is_finite() {
+                        (f64::from(d) * 1e7).round().clamp(-2e9, 2e9) as i32
+                    } else {
+                        i32::MAX
+                    }
+                };
+                (e7(c.param5), e7(c.param6), Some(c.command))
+            }
+            _ => return false,
+        };
+        let valid = lat_e7.unsigned_abs() <= 900_000_000 && lon_e7.unsigned_abs() <= 1_800_000_000;
+        let result = match (self.moving.is_some(), self.view.datum, valid) {
+            (false, _, _) => MavResult::MAV_RESULT_UNSUPPORTED,
+            (_, _, false) => MavResult::MAV_RESULT_DENIED,
+            (_, None, _) => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+            (true, Some(datum), true) => {
+                let p = crate::geo::LocalFrame::new(datum).to_ned_surface_e7(lat_e7, lon_e7);
+                if let Some(m) = self.moving.as_mut() {
+                    m.picture.set_operator_target(p);
+                }
+                self.event(
+                    now,
+                    false,
+                    format!(
+                        "ground station set the target at N {:.1} E {:.1}",
+                        p[0], p[1]
+                    ),
+                );
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+        };
+        if let Some(c) = ack {
+            self.ack_gcs(c, result);
+        }
+        true
+    }
+
+    fn ack_gcs(&mut self, command: MavCmd, result: MavResult) {
+        self.gcs_out.push(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command,
+            result,
+            ..Default::default()
+        }));
     }
 
     /// Why the thruster loop must not close on the feedback now, if it must not: no position
@@ -1817,6 +2135,189 @@ mod tests {
                 return;
             }
         }
+    }
+
+    /// A moving mission-control session over the harbour-mouth scenario, its datum given, that
+    /// has heard the vehicle's heartbeat.
+    fn moving_session() -> (Session, crate::geo::LocalFrame) {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/moving-harbour-mouth.toml"
+        );
+        let sc = rescue_core::scenario::Scenario::from_toml_str(
+            &std::fs::read_to_string(path).unwrap(),
+            path,
+        )
+        .unwrap();
+        let datum = Geodetic::new(47.261, 8.666, 406.0).unwrap();
+        let mut cfg = SessionConfig::new(Control::Mission, Until::Arrived, [52.0, 18.0], 2.0);
+        cfg.datum = Some(datum);
+        let mut s = Session::new(cfg, MissionSource::Ready(plan()), None, None);
+        s.set_moving(
+            MovingSession::new(&sc, crate::gcs::moving::PictureConfig::default(), None).unwrap(),
+        );
+        let v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        s.on_message(Duration::ZERO, &FakeVehicle::hdr(), &v.heartbeat());
+        (s, crate::geo::LocalFrame::new(datum))
+    }
+
+    fn ack_of(s: &mut Session) -> Vec<MavResult> {
+        s.take_gcs_replies()
+            .iter()
+            .filter_map(|m| match m {
+                MavMessage::COMMAND_ACK(a) => Some(a.result),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_ground_station_sets_the_target_at_the_bridges_component() {
+        use crate::gcs::component::{for_bridge, BRIDGE_COMPONENT_ID as ME};
+        use mavlink::dialects::ardupilotmega::{COMMAND_INT_DATA, COMMAND_LONG_DATA};
+        let (mut s, frame) = moving_session();
+        assert_eq!(s.run_mode(), mode::GUIDED);
+        let t = Duration::from_secs(1);
+        let g = frame.to_geodetic([60.0, 25.0, 0.0]);
+        // DO_REPOSITION as COMMAND_INT to component 191: the target, acked, not the operator
+        let int = MavMessage::COMMAND_INT(COMMAND_INT_DATA {
+            command: MavCmd::MAV_CMD_DO_REPOSITION,
+            x: g.lat_e7(),
+            y: g.lon_e7(),
+            frame: MavFrame::MAV_FRAME_GLOBAL,
+            target_system: 1,
+            target_component: ME,
+            ..Default::default()
+        });
+        assert!(for_bridge(&int));
+        assert!(s.on_operator(t, &int).is_empty());
+        assert_eq!(ack_of(&mut s), vec![MavResult::MAV_RESULT_ACCEPTED]);
+        assert!(!s.operator_in_control());
+        let (p, drift, u) = s.moving().unwrap().picture.person(0.0).unwrap();
+        assert!((p[0] - 60.0).hypot(p[1] - 25.0) < 0.01, "{p:?}");
+        assert_eq!((drift, u), ([0.0, 0.0], 0.0));
+        // as COMMAND_LONG (degrees in param5/6); out of range: DENIED, the target unchanged
+        let long = |lat: f32, lon: f32| {
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command: MavCmd::MAV_CMD_DO_REPOSITION,
+                param5: lat,
+                param6: lon,
+                target_system: 1,
+                target_component: ME,
+                ..Default::default()
+            })
+        };
+        let g2 = frame.to_geodetic([70.0, 30.0, 0.0]);
+        s.on_operator(t, &long(g2.lat_deg as f32, g2.lon_deg as f32));
+        assert_eq!(ack_of(&mut s), vec![MavResult::MAV_RESULT_ACCEPTED]);
+        let p = s.moving().unwrap().picture.person(0.0).unwrap().0;
+        assert!((p[0] - 70.0).hypot(p[1] - 30.0) < 1.0, "{p:?}"); // f32 degrees: ~0.5 m
+        for bad in [long(95.0, 8.0), long(f32::NAN, 8.0)] {
+            s.on_operator(t, &bad);
+            assert_eq!(ack_of(&mut s), vec![MavResult::MAV_RESULT_DENIED]);
+        }
+        // another command for the bridge: UNSUPPORTED
+        s.on_operator(
+            t,
+            &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command: MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
+                target_system: 1,
+                target_component: ME,
+                ..Default::default()
+            }),
+        );
+        assert_eq!(ack_of(&mut s), vec![MavResult::MAV_RESULT_UNSUPPORTED]);
+        assert!(!s.operator_in_control());
+        // SET_POSITION_TARGET_GLOBAL_INT: to the bridge a target (no ack exists), with a
+        // position bit set nothing
+        let target = |comp: u8, mask: u16| {
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
+                lat_int: g.lat_e7(),
+                lon_int: g.lon_e7(),
+                type_mask: PositionTargetTypemask::from_bits_truncate(mask),
+                coordinate_frame: MavFrame::MAV_FRAME_GLOBAL,
+                target_system: 1,
+                target_component: comp,
+                ..Default::default()
+            })
+        };
+        s.on_operator(t, &target(ME, POSITION_ONLY | 0x4));
+        let p = s.moving().unwrap().picture.person(0.0).unwrap().0;
+        assert!((p[0] - 70.0).hypot(p[1] - 30.0) < 1.0);
+        s.on_operator(t, &target(ME, POSITION_ONLY));
+        let p = s.moving().unwrap().picture.person(0.0).unwrap().0;
+        assert!((p[0] - 60.0).hypot(p[1] - 25.0) < 0.01);
+        assert!(s.take_gcs_replies().is_empty());
+        // the same to the autopilot: the operator steers the boat
+        s.on_operator(t, &target(1, POSITION_ONLY));
+        assert!(s.operator_in_control());
+        // without a moving scenario the bridge has no target to set: UNSUPPORTED
+        let mut plain = mission_session(Until::Arrived, [30.0, 0.0]);
+        let v = FakeVehicle::new(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+        plain.on_message(Duration::ZERO, &FakeVehicle::hdr(), &v.heartbeat());
+        plain.on_operator(t, &int);
+        assert_eq!(ack_of(&mut plain), vec![MavResult::MAV_RESULT_UNSUPPORTED]);
+    }
+
+    #[test]
+    fn ais_from_either_link_builds_the_picture_and_bad_reports_are_counted() {
+        use crate::ais::AisReport;
+        use mavlink::dialects::ardupilotmega::AisNavStatus;
+        let (mut s, frame) = moving_session();
+        let t = Duration::from_secs(1);
+        let report = |mmsi: u32, at: [f64; 2]| {
+            AisReport {
+                mmsi,
+                position: frame.to_geodetic([at[0], at[1], 0.0]),
+                cog_deg: Some(90.0),
+                sog_mps: Some(1.0),
+                heading_deg: Some(90.0),
+                turn_rate_dps: Some(0.0),
+                dimensions_m: Some([4.0, 4.0, 2.0, 2.0]),
+                nav_status: AisNavStatus::AIS_NAV_STATUS_UNDER_WAY,
+                name: Some("tug".into()),
+                high_accuracy: true,
+                age_s: 0.0,
+            }
+            .to_message()
+        };
+        s.on_message(
+            t,
+            &FakeVehicle::hdr(),
+            &MavMessage::AIS_VESSEL(report(269_000_001, [30.0, 0.0])),
+        );
+        s.on_operator(t, &MavMessage::AIS_VESSEL(report(269_000_002, [40.0, 0.0])));
+        let mut sart = report(970_000_001, [50.0, 0.0]);
+        sart.flags
+            .remove(mavlink::dialects::ardupilotmega::AisFlags::AIS_FLAGS_VALID_DIMENSIONS);
+        s.on_operator(t, &MavMessage::AIS_VESSEL(sart));
+        let mut bad = report(269_000_003, [0.0, 0.0]);
+        bad.lat = 0;
+        bad.lon = 0;
+        s.on_message(t, &FakeVehicle::hdr(), &MavMessage::AIS_VESSEL(bad.clone()));
+        s.on_message(t, &FakeVehicle::hdr(), &MavMessage::AIS_VESSEL(bad));
+        let m = s.moving().unwrap();
+        assert_eq!(m.picture.tracks().len(), 3);
+        assert_eq!(m.picture.vessels(0.0).len(), 2);
+        let (p, drift, _) = m.picture.person(0.0).unwrap();
+        assert!(
+            (p[0] - 50.0).abs() < 0.2 && (drift[1] - 0.97).abs() < 0.02,
+            "{p:?} {drift:?}"
+        );
+        assert_eq!(m.picture.refused, 2);
+        let said = s.take_events();
+        assert_eq!(
+            said.iter()
+                .filter(|e| e.text.contains("no usable position"))
+                .count(),
+            1
+        );
+        assert!(said
+            .iter()
+            .any(|e| e.text.contains("(from the ground station)")));
+        // the arrival asks more of an uncertain person: within 2 m less AIS's error bound
+        let (_, within) = s.goal_now(t);
+        assert!(within < 2.0 && within >= 0.5, "{within}");
     }
 
     #[test]

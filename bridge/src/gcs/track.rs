@@ -417,6 +417,9 @@ pub struct TrackController {
     pub decisions: u64,
     /// Plans made from where the boat was.
     pub plans: u64,
+    /// Moving harbour ([`TrackController::follow_path`]): the path is set from outside every
+    /// slot, towards this goal (m) at no more than this speed (m/s); no plans of its own.
+    external: Option<([f64; 2], f64)>,
 }
 
 impl TrackController {
@@ -476,6 +479,7 @@ impl TrackController {
             decisions: 0,
             plans: 0,
             dbg: [0.0; 4],
+            external: None,
         };
         me.sched = me.schedule_of(&me.map());
         Ok(me)
@@ -513,7 +517,38 @@ impl TrackController {
         }
     }
 
+    /// Moving harbour: from now on fly `points` (with their static `clearance`, m) towards
+    /// `goal` at no more than `speed_cap` (m/s), instead of the controller's own plans; called
+    /// again with every re-plan (`reaches_goal`: the path ends at the goal, the boat slows down
+    /// for it).
+    pub fn follow_path(
+        &mut self,
+        points: Vec<[f64; 2]>,
+        clearance: Vec<f64>,
+        reaches_goal: bool,
+        goal: [f64; 2],
+        speed_cap: f64,
+    ) {
+        self.external = Some((goal, speed_cap.min(self.cruise)));
+        if points.len() < 2 || clearance.len() != points.len() {
+            self.track = None;
+            return;
+        }
+        self.track = Some(TrackedPath::new(
+            points,
+            clearance,
+            reaches_goal,
+            &self.sched,
+            &self.guide,
+        ));
+        self.segment = 0;
+        self.floor = 0;
+    }
+
     fn plan_from(&mut self, p: [f64; 2]) {
+        if self.external.is_some() {
+            return; // the path comes from outside (follow_path)
+        }
         let plan = planner::plan(&self.field, Vec3::new(p[0], p[1], 0.0));
         let mut points = plan.points;
         let goal = self.field.goal();
@@ -664,8 +699,13 @@ impl TrackController {
                 cusp = None;
             }
         }
-        let track = self.track.as_ref().expect("planned");
-        let goal = self.field.goal();
+        let Some(track) = self.track.as_ref() else {
+            return (0.0, 0.0); // an external path not set yet
+        };
+        let goal = match self.external {
+            Some((g, _)) => Vec3::new(g[0], g[1], 0.0),
+            None => self.field.goal(),
+        };
         let d_goal = (goal.x - pos[0]).hypot(goal.y - pos[1]);
         let (course, speed, r_ff) = match proj {
             Some(pr) => {
@@ -705,7 +745,7 @@ impl TrackController {
         if proj.is_none() {
             self.track = None;
         }
-        let mut speed = speed.min(self.cruise);
+        let mut speed = speed.min(self.external.map_or(self.cruise, |e| e.1));
         if !self.identified {
             speed = speed.min(0.5 * self.cruise);
         }

@@ -353,6 +353,20 @@ mod tests {
     }
 
     #[test]
+    fn a_scenario_with_a_person_and_no_goal_has_a_harbour() {
+        // the fuzz targets' harbour (tests/fuzz): a ferry crossing, a person drifting
+        let text = "start = [0.0, 0.0, 0.0]\n[current]\nvelocity = [0.0, 0.4]\n\
+            [target]\nposition = [30.0, 0.0]\n[[traffic]]\nshape = \"ferry\"\n\
+            center = [20.0, 10.0, 0.0]\naxes = [3.0, 3.0, 2.0]\nexponents = [1.0, 1.0, 1.0]\n\
+            velocity = [0.0, -1.0]\n";
+        let sc = Scenario::from_toml_str(text, "harbour").unwrap();
+        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
+        h.start(0.0);
+        assert_eq!(h.person_at(10.0), Some([30.0, 4.0]));
+        assert_eq!(reports(&h.due_ais(0.0, &frame())).len(), 2);
+    }
+
+    #[test]
     fn a_static_scenario_has_no_harbour() {
         assert!(Harbour::from_scenario(&scenario("paper-table2.toml"))
             .unwrap()
