@@ -2317,7 +2317,7 @@ mod tests {
             .any(|e| e.text.contains("(from the ground station)")));
         // the arrival asks more of an uncertain person: within 2 m less AIS's error bound
         let (_, within) = s.goal_now(t);
-        assert!(within < 2.0 && within >= 0.5, "{within}");
+        assert!((0.5..2.0).contains(&within), "{within}");
     }
 
     #[test]
