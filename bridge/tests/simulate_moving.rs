@@ -61,6 +61,26 @@ fn moving_scenarios_are_flown_and_written() {
         } else {
             assert_eq!(first[9], "", "{name}");
         }
+        // The controller's decision of every slot flown: T_d, continuous and fitted thrusts.
+        let thrust = std::fs::read_to_string(out.join("thrust.csv")).unwrap();
+        let mut tl = thrust.lines();
+        let th: Vec<&str> = tl.next().unwrap().split(',').collect();
+        assert_eq!(th[..4], ["t", "Td_X", "Td_Y", "Td_N"], "{name}");
+        assert!(th[4].starts_with("tau_cont_"), "{name}: {th:?}");
+        let slots: Vec<Vec<f64>> = tl
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        let end = s["time_s"].as_f64().unwrap();
+        assert!(
+            (slots.len() as f64 - end / 0.2).abs() <= 1.0,
+            "{name}: {} slots in {end} s",
+            slots.len()
+        );
+        assert!(slots.iter().all(|r| r.len() == th.len()), "{name}");
+        assert!(
+            slots.iter().any(|r| r[th.len() - 1] != 0.0),
+            "{name}: no thrust fitted"
+        );
         let html = std::fs::read_to_string(out.join("trajectory.html")).unwrap();
         assert!(html.contains("type=\"range\""), "{name}: no time slider");
         // One file, no network: nothing is fetched (the SVG namespace is a name, not a fetch).

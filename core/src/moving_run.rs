@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::Error;
 use crate::moving::{snapshot, MovingConfig, MovingField, Replan, Replanner, Vessel};
 use crate::scenario::Scenario;
-use crate::sim::{SimConfig, SimInputs, SimOutputs, Simulation};
+use crate::sim::{SimConfig, SimInputs, SimOutputs, Simulation, SlotRecord};
 use crate::traffic::{intercept, track_clearance, Encounter, TargetSpec, Traffic, Vec2};
 use crate::vessel::{VesselParams, VesselState};
 
@@ -322,7 +322,17 @@ impl MovingRun {
     /// sample `(time, outputs)` (each internal step near a static obstacle, else the slot's end).
     pub fn step_slot(
         &mut self,
+        on_step: impl FnMut(f64, &SimOutputs),
+    ) -> Result<&MovingStatus, Error> {
+        self.step_slot_logged(on_step, None)
+    }
+
+    /// [`MovingRun::step_slot`], appending the slot's [`SlotRecord`] (the controller's decision:
+    /// `T_d`, continuous and fitted thrusts) to `log`.
+    pub fn step_slot_logged(
+        &mut self,
         mut on_step: impl FnMut(f64, &SimOutputs),
+        mut log: Option<&mut Vec<SlotRecord>>,
     ) -> Result<&MovingStatus, Error> {
         let t = self.sim.time();
         let state = self.sim.outputs().state;
@@ -358,7 +368,9 @@ impl MovingRun {
         };
         let mut prev = (t, boat, self.status.sim.clearance);
         for _ in 0..pieces {
-            let o = self.sim.step(slot / pieces as f64, &inputs)?;
+            let o = self
+                .sim
+                .step_logged(slot / pieces as f64, &inputs, log.as_deref_mut())?;
             let now = (self.sim.time(), [o.state.eta[0], o.state.eta[1]]);
             self.measure((prev.0, prev.1), now);
             // A lower bound over the segment from its two ends (the clearance is 1-Lipschitz),

@@ -336,16 +336,43 @@ fn laws(run: &Run) -> Result<Vec<(ThrustFit, ThrustFit, f64)>, String> {
         .collect()
 }
 
-fn write_run(out: &OutputDir, run: &Run) -> Result<Summary, String> {
-    let io = |e: std::io::Error| format!("{}: {e}", out.path().display());
-    let labels: Vec<String> = run
-        .config
-        .vessel
+/// `thrust.csv`: one row per slot `ΔT` (`t`, `T_d`, `tau_cont_<label>`, `tau_fit_<label>`), for a
+/// static or a moving run.
+pub(super) fn thrust_csv(labels: &[String], slots: &[SlotRecord]) -> String {
+    let mut csv = String::from("t,Td_X,Td_Y,Td_N");
+    for l in labels {
+        let _ = write!(csv, ",tau_cont_{l}");
+    }
+    for l in labels {
+        let _ = write!(csv, ",tau_fit_{l}");
+    }
+    csv.push('\n');
+    for s in slots {
+        let _ = write!(csv, "{},{},{},{}", s.time, s.td[0], s.td[1], s.td[2]);
+        for v in &s.thrust_cont {
+            let _ = write!(csv, ",{v}");
+        }
+        for v in &s.thrust {
+            let _ = write!(csv, ",{v}");
+        }
+        csv.push('\n');
+    }
+    csv
+}
+
+/// The thrusters' labels as CSV column suffixes.
+pub(super) fn thruster_labels(vessel: &rescue_core::vessel::VesselParams) -> Vec<String> {
+    vessel
         .thrusters
         .thrusters
         .iter()
         .map(|t| t.label.replace([',', ' '], "_"))
-        .collect();
+        .collect()
+}
+
+fn write_run(out: &OutputDir, run: &Run) -> Result<Summary, String> {
+    let io = |e: std::io::Error| format!("{}: {e}", out.path().display());
+    let labels = thruster_labels(&run.config.vessel);
 
     let mut csv = String::from("t,x,y,psi,u,v,r,clearance\n");
     for r in &run.rows {
@@ -357,25 +384,8 @@ fn write_run(out: &OutputDir, run: &Run) -> Result<Summary, String> {
     }
     out.write("trajectory.csv", csv).map_err(io)?;
 
-    let mut csv = String::from("t,Td_X,Td_Y,Td_N");
-    for l in &labels {
-        let _ = write!(csv, ",tau_cont_{l}");
-    }
-    for l in &labels {
-        let _ = write!(csv, ",tau_fit_{l}");
-    }
-    csv.push('\n');
-    for s in &run.slots {
-        let _ = write!(csv, "{},{},{},{}", s.time, s.td[0], s.td[1], s.td[2]);
-        for v in &s.thrust_cont {
-            let _ = write!(csv, ",{v}");
-        }
-        for v in &s.thrust {
-            let _ = write!(csv, ",{v}");
-        }
-        csv.push('\n');
-    }
-    out.write("thrust.csv", csv).map_err(io)?;
+    out.write("thrust.csv", thrust_csv(&labels, &run.slots))
+        .map_err(io)?;
 
     let start = run.scenario.start_vec();
     let goal = run.scenario.goal_vec();

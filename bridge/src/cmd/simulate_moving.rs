@@ -7,6 +7,9 @@
 //!   (as for a static scene), `vessel_clearance` (m, to the nearest vessel's hull now),
 //!   `target_x, target_y` (the person, m; empty without one) and `vessel_<k>_x, vessel_<k>_y`
 //!   for every traffic vessel (centres, m);
+//! - `thrust.csv`: one row per slot `ΔT` (the controller's decisions), as for a static scene:
+//!   `t`, `T_d` (`Td_X` N, `Td_Y` N, `Td_N` N·m), `tau_cont_<thruster>` and `tau_fit_<thruster>`
+//!   (N);
 //! - `summary.json`: reached, contact (with an obstacle, with a vessel), time, least static
 //!   clearance, least distance to a vessel's hull (space-time), safety interventions;
 //! - `trajectory.svg`: obstacles, the boat's track, the person's and each vessel's tracks with
@@ -15,6 +18,7 @@
 //!   and the drawing code are inline).
 //!
 //! `--dt` does not apply: the run advances one control slot at a time (each slot re-plans).
+//! The switching-law files of a static scene are not written for a moving one.
 
 use std::fmt::Write as _;
 use std::process::ExitCode;
@@ -92,6 +96,7 @@ pub fn run(args: &Args, mut cfg: SimConfig) -> ExitCode {
     let limit = cfg.time_limit;
     let slot = cfg.fitting.slot;
     let vessel = cfg.vessel.name.clone();
+    let labels = super::simulate::thruster_labels(&cfg.vessel);
     let mc = MovingRunConfig {
         sim: cfg,
         moving: MovingConfig::default(),
@@ -106,8 +111,9 @@ pub fn run(args: &Args, mut cfg: SimConfig) -> ExitCode {
         }
     };
     let mut rows = vec![row(&run)];
+    let mut slots = Vec::new();
     while !run.done() && run.sim().time() < limit - 1e-9 {
-        if let Err(e) = run.step_slot(|_, _| {}) {
+        if let Err(e) = run.step_slot_logged(|_, _| {}, Some(&mut slots)) {
             eprintln!("rescue simulate: {}: {e}", args.scenario.display());
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
@@ -132,6 +138,8 @@ pub fn run(args: &Args, mut cfg: SimConfig) -> ExitCode {
         .map_err(|e| format!("{}: {e}", args.out.display()))
         .and_then(|out| {
             write_files(&out, &run, &rows, &summary)?;
+            out.write("thrust.csv", super::simulate::thrust_csv(&labels, &slots))
+                .map_err(|e| format!("{}: {e}", out.path().display()))?;
             out.commit()
                 .map_err(|e| format!("{}: {e}", args.out.display()))
         });
@@ -153,7 +161,7 @@ pub fn run(args: &Args, mut cfg: SimConfig) -> ExitCode {
                 println!("the boat touched an obstacle and rests there: not reached");
             }
             println!(
-                "wrote {}/trajectory.csv, summary.json, trajectory.svg, trajectory.html",
+                "wrote {}/trajectory.csv, thrust.csv, summary.json, trajectory.svg, trajectory.html",
                 dir.display()
             );
             if s.arrived && !s.collided && !s.vessel_contact {
