@@ -329,7 +329,10 @@ impl<'a> GuideGrid<'a> {
     /// Where a search from `p` starts: the corners of the cell holding `p` when all four are
     /// free; otherwise (`p` near or inside a safety band, a boat between two obstacles) every
     /// free node within `D0` plus two cells of it.
-    fn seeds(&mut self, p: &Vec3) -> Vec<usize> {
+    ///
+    /// With `first` (a local escape), of the nodes round `p` only the nearest rings that have
+    /// free ones: it needs a way out, not every way.
+    fn seeds(&mut self, p: &Vec3, first: bool) -> Vec<usize> {
         let fi = ((p.x - self.origin[0]) / self.cell).floor() as usize;
         let fj = ((p.y - self.origin[1]) / self.cell).floor() as usize;
         let corners: Vec<usize> = [(0, 0), (1, 0), (0, 1), (1, 1)]
@@ -339,16 +342,39 @@ impl<'a> GuideGrid<'a> {
         if corners.iter().all(|&n| self.free(n)) {
             return corners;
         }
+        self.seeds_within(p, fi, fj, first)
+    }
+
+    /// The free nodes within `D0` plus two cells of `p` (whose cell has the corner node
+    /// `(fi, fj)`), ring by ring outwards; with `first`, only those of the first ring that has
+    /// any and of the ring after it.
+    fn seeds_within(&mut self, p: &Vec3, fi: usize, fj: usize, first: bool) -> Vec<usize> {
         let reach = self.d0 + 2.0 * self.cell;
         let r = (reach / self.cell).ceil() as usize + 1;
         let mut out = Vec::new();
-        for i in fi.saturating_sub(r)..(fi + r + 1).min(self.nx) {
-            for j in fj.saturating_sub(r)..(fj + r + 1).min(self.ny) {
-                let n = self.node(i, j);
-                let q = self.position(n);
-                if (q[0] - p.x).hypot(q[1] - p.y) <= reach && self.free(n) {
-                    out.push(n);
+        let mut stop = None;
+        for ring in 0..=r {
+            if stop.is_some_and(|s| ring > s) {
+                break;
+            }
+            // The nodes at Chebyshev distance `ring` from the cell's corner (fi, fj).
+            let (i0, i1) = (fi.saturating_sub(ring), (fi + ring).min(self.nx - 1));
+            let (j0, j1) = (fj.saturating_sub(ring), (fj + ring).min(self.ny - 1));
+            for i in i0..=i1 {
+                for j in j0..=j1 {
+                    if i.abs_diff(fi).max(j.abs_diff(fj)) != ring {
+                        continue;
+                    }
+                    let n = self.node(i, j);
+                    let q = self.position(n);
+                    let (dx, dy) = (q[0] - p.x, q[1] - p.y);
+                    if dx * dx + dy * dy <= reach * reach && self.free(n) {
+                        out.push(n);
+                    }
                 }
+            }
+            if first && !out.is_empty() && stop.is_none() {
+                stop = Some(ring + 1);
             }
         }
         out
@@ -411,7 +437,7 @@ impl<'a> GuideGrid<'a> {
             Side::new(*from, self.nx, self.shift),
         ];
         for (s, p) in [(0, from), (1, to)] {
-            for n in self.seeds(p) {
+            for n in self.seeds(p, false) {
                 let h = self.heuristic(n, &sides[s].towards);
                 sides[s].push(n, 0.0, h, None);
             }
@@ -450,7 +476,7 @@ impl<'a> GuideGrid<'a> {
             weight: LOCAL_WEIGHT,
             ..Side::new(*to, self.nx, self.shift)
         };
-        for n in self.seeds(from) {
+        for n in self.seeds(from, true) {
             let h = self.heuristic(n, to);
             side.push(n, 0.0, h, None);
         }
