@@ -8,7 +8,9 @@
 //! tolerance of the person (or the goal), never within D0 of any vessel's hull at any instant (a
 //! lower bound over each 0.01 s physics step, both moving) nor of an obstacle, no collision.
 //! Both controls: thruster control (the moving pilot's path flown by `gcs::track`) and mission
-//! control (GUIDED, SET_POSITION_TARGET_GLOBAL_INT at ≥ 2 Hz of vehicle time, no mission).
+//! control (GUIDED, SET_POSITION_TARGET_GLOBAL_INT at ≥ 2 Hz of vehicle time, no mission):
+//! head-on, crossing from starboard and the harbour mouth in both, overtaking in mission control
+//! (in thruster control it would take over a minute of wall time: not run here).
 
 use std::path::PathBuf;
 
@@ -136,4 +138,19 @@ async fn harbour_mouth_in_mission_control() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn harbour_mouth_in_thruster_control() {
     fly("moving-harbour-mouth.toml", Control::Thrusters).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn crossing_from_starboard_in_mission_control() {
+    fly("moving-crossing-starboard.toml", Control::Mission).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn crossing_from_starboard_in_thruster_control() {
+    fly("moving-crossing-starboard.toml", Control::Thrusters).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn overtaking_in_mission_control() {
+    fly("moving-overtaking.toml", Control::Mission).await;
 }
