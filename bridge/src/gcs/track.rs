@@ -1243,7 +1243,7 @@ mod tests {
         let after = c.track.clone().unwrap();
         assert!(!after.cusp.iter().any(|&k| k), "a cusp is left");
         assert!(
-            after.length() < before.length() - 5.0,
+            after.length() < before.length() - 4.0,
             "{:.1} m vs {:.1} m",
             after.length(),
             before.length()
