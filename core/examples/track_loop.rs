@@ -65,6 +65,7 @@ fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
                 "yaw_share" => g.schedule.yaw_share = x,
                 "decel_share" => g.schedule.decel_share = x,
                 "band_fraction" => cfg.safety.band_fraction = x,
+                "cut_detours" => g.cut_detours = x != 0.0,
                 _ => panic!("GAINS: unknown gain {k}"),
             }
         }

@@ -100,6 +100,10 @@ pub struct GuidanceGains {
     pub far_clearance: f64,
     /// Distance from the planned path beyond which the boat re-plans from where it is, m.
     pub replan_deviation: f64,
+    /// Whether the planner's dead ends and chatter are cut out of the tracked path
+    /// ([`cut_detours`]).
+    #[serde(default = "yes")]
+    pub cut_detours: bool,
     /// The speed schedule's vessel shares and design stopping distance.
     pub schedule: crate::safety::ScheduleParams,
 }
@@ -109,7 +113,8 @@ impl Default for GuidanceGains {
     /// radius 2 m, lookahead `Δ = 1.5 s × U` within 0.6-2 m, current feed-forward on, preview
     /// 0.4 m, slow below 0.8 m of clearance down to 50 % of the speed, turn on the spot beyond
     /// 0.4 rad (23°) of heading error, flow direction only beyond 2.5 m of clearance, re-plan
-    /// beyond 0.5 m off the path, the default schedule shares.
+    /// beyond 0.5 m off the path, dead ends and chatter cut out of the path, the default schedule
+    /// shares.
     fn default() -> Self {
         Self {
             law: GuidanceLaw::Flow,
@@ -128,9 +133,14 @@ impl Default for GuidanceGains {
             spot_turn: 0.4,
             far_clearance: 2.5,
             replan_deviation: 0.5,
+            cut_detours: true,
             schedule: crate::safety::ScheduleParams::default(),
         }
     }
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl GuidanceGains {
@@ -330,6 +340,14 @@ pub fn track_force(
     out
 }
 
+/// Turn within ±0.5 m beyond which a corner at the end of a leg that runs at an obstacle is a
+/// cusp ([`TrackedPath`]), rad.
+pub const KINK_TURN: f64 = std::f64::consts::FRAC_PI_4;
+
+/// Fall of clearance per metre of path (over the last 0.5 m) beyond which a leg runs at an
+/// obstacle ([`KINK_TURN`]).
+pub const KINK_APPROACH: f64 = 0.5;
+
 /// A planned path prepared for tracking: points, arc length, clearance, curvature and the
 /// speed each point allows.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -411,6 +429,19 @@ impl TrackedPath {
                 // A turn of more than a right angle within ±w (a trap's dead end, the way back
                 // out of it) is a cusp: the boat stops there and turns on the spot.
                 cusp[k] = th.abs() > std::f64::consts::FRAC_PI_2;
+                // So is a sharp turn (more than `KINK_TURN`) at the end of a leg that runs at an
+                // obstacle (its clearance falls by more than `KINK_APPROACH` m per m over the
+                // last `w`) close to it (within `slow_clearance`): a boat that rounds it
+                // overshoots towards the obstacle.
+                if !cusp[k] && th.abs() > KINK_TURN && path.clearance[k] < g.slow_clearance {
+                    let mut j = k;
+                    while j > 0 && path.s[j] > path.s[k] - w {
+                        j -= 1;
+                    }
+                    let ds = path.s[k] - path.s[j];
+                    cusp[k] =
+                        ds > 1e-9 && (path.clearance[j] - path.clearance[k]) / ds > KINK_APPROACH;
+                }
                 // The turn at the point itself, between its two segments.
                 let (p0, p2) = (path.points[k - 1], path.points[k + 1]);
                 turn[k] = wrap_angle(
@@ -625,6 +656,156 @@ pub fn los_velocity(
     ([speed * chi_d.cos(), speed * chi_d.sin()], e)
 }
 
+/// Longest chord that [`cut_detours`] puts in place of a detour, m.
+pub const DETOUR_CHORD: f64 = 3.0;
+
+/// Step of the points put on a chord by [`cut_detours`], m.
+pub const DETOUR_STEP: f64 = 0.1;
+
+/// Chords tried from one point by [`cut_detours`].
+const DETOUR_TRIES: usize = 8;
+
+/// Passes of [`cut_detours`] over a path.
+const DETOUR_PASSES: usize = 4;
+
+/// Longest stretch of path (arc length) that [`cut_detours`] looks along for a detour, m.
+pub const DETOUR_ARC: f64 = 40.0;
+
+/// Cuts the planner's detours out of a path: dead ends (the streamline runs into a pocket, turns
+/// and comes back out) and chatter (it zig-zags on the spot at the `D0` boundary before it gets
+/// free). From each point `p_i` (in order), the furthest later point `p_j` within
+/// [`DETOUR_ARC`] m of arc whose chord is at most [`DETOUR_CHORD`] m long and less than half
+/// the arc it replaces (`s_j − s_i ≥ 2|p_i p_j| + 0.1 m`: a real detour, not a rounded
+/// corner) takes the place of the points between, if the chord is clear: every point of it at
+/// least `min(D0, c_i, c_j) − 10 mm` from every obstacle surface, certified by sphere tracing
+/// with `clear` (the clearance, m, 1-Lipschitz: from a probe of clearance `c` the next is
+/// `max(c − need + 10 mm, 5 mm)` further, and every probe must keep `need − 5 mm`). The
+/// clearance of the points (`clearance`, m) is cut with them. Returns the number of cuts.
+///
+/// The tracking law stops at every cusp ([`TrackedPath`]): a dead end costs a stop, a spot turn
+/// and a slow creep along its walls at `D0`, and the chatter a stall, where the boat drifts
+/// closer than the path. The chord keeps the boat in the open mouth of the pocket.
+pub fn cut_detours(
+    points: &mut Vec<[f64; 2]>,
+    clearance: &mut Vec<f64>,
+    d0: f64,
+    mut clear: impl FnMut([f64; 2]) -> f64,
+) -> usize {
+    // A chord can end at the tip of a shorter detour (a long loop that came back to a dead
+    // end's tip): a few passes cut that too.
+    let mut cuts = 0;
+    for _ in 0..DETOUR_PASSES {
+        let c = cut_detours_once(points, clearance, d0, &mut clear);
+        cuts += c;
+        if c == 0 {
+            break;
+        }
+    }
+    cuts
+}
+
+/// One pass of [`cut_detours`].
+fn cut_detours_once(
+    points: &mut Vec<[f64; 2]>,
+    clearance: &mut Vec<f64>,
+    d0: f64,
+    mut clear: impl FnMut([f64; 2]) -> f64,
+) -> usize {
+    let n = points.len();
+    if n < 3 || clearance.len() != n {
+        return 0;
+    }
+    let dist = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]).hypot(b[1] - a[1]);
+    let mut s = vec![0.0; n];
+    for k in 1..n {
+        s[k] = s[k - 1] + dist(points[k - 1], points[k]);
+    }
+    let (mut out, mut out_c) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut cuts = 0;
+    let mut i = 0;
+    while i < n {
+        out.push(points[i]);
+        out_c.push(clearance[i]);
+        // The candidates: later points within reach of a chord that replaces a detour. Tried
+        // furthest first, then a few spread down to the nearest (neighbouring candidates of a
+        // failed chord mostly fail too).
+        let mut cands = Vec::new();
+        let mut j = i + 2;
+        while j < n && s[j] - s[i] <= DETOUR_ARC {
+            let l = dist(points[i], points[j]);
+            if l <= DETOUR_CHORD && s[j] - s[i] >= 2.0 * l + 0.1 {
+                cands.push(j);
+            }
+            j += 1;
+        }
+        let m = cands.len();
+        let tries = m.min(DETOUR_TRIES);
+        let cut = (0..tries)
+            .map(|t| {
+                let k = if tries > 1 {
+                    t * (m - 1) / (tries - 1)
+                } else {
+                    0
+                };
+                cands[m - 1 - k]
+            })
+            .find(|&j| {
+                let need = d0.min(clearance[i]).min(clearance[j]);
+                chord_keeps(&mut clear, points[i], points[j], need)
+            });
+        match cut {
+            Some(j) => {
+                // The chord in steps of at most `DETOUR_STEP` (like the planner's own), each
+                // with its clearance, so that the tracking sees its curvature and clearance.
+                let (a, b) = (points[i], points[j]);
+                let m = (dist(a, b) / DETOUR_STEP).ceil().max(1.0) as usize;
+                for k in 1..m {
+                    let t = k as f64 / m as f64;
+                    let q = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                    out.push(q);
+                    out_c.push(clear(q));
+                }
+                cuts += 1;
+                i = j;
+            }
+            None => i += 1,
+        }
+    }
+    *points = out;
+    *clearance = out_c;
+    cuts
+}
+
+/// Whether every point of the chord `ab` keeps `need − 10 mm` of `clear` (1-Lipschitz), by
+/// sphere tracing (see [`cut_detours`]).
+fn chord_keeps(
+    clear: &mut impl FnMut([f64; 2]) -> f64,
+    a: [f64; 2],
+    b: [f64; 2],
+    need: f64,
+) -> bool {
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let at = |x: f64| {
+        let t = if len > 0.0 { x / len } else { 0.0 };
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    };
+    // The middle first: most chords that cross an obstacle fail there.
+    if clear(at(0.5 * len)) < need - 5e-3 {
+        return false;
+    }
+    let mut x = 0.0;
+    loop {
+        let c = clear(at(x));
+        if c < need - 5e-3 {
+            return false;
+        }
+        if x >= len {
+            return true;
+        }
+        x = (x + (c - need + 1e-2).max(5e-3)).min(len);
+    }
+}
+
 /// Distance from `p` to the polyline `path` (m); `+∞` for an empty path.
 pub fn distance_to_polyline(path: &[[f64; 2]], p: [f64; 2]) -> f64 {
     match path.len() {
@@ -768,5 +949,108 @@ mod tests {
             .contains("heading_omega"));
         assert!("nope".parse::<GuidanceLaw>().is_err());
         assert_eq!("los".parse::<GuidanceLaw>().unwrap(), GuidanceLaw::Los);
+    }
+
+    /// A polyline from `corners` in steps of at most `step` m.
+    fn polyline(corners: &[[f64; 2]], step: f64) -> Vec<[f64; 2]> {
+        let mut out = vec![corners[0]];
+        for w in corners.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let m = ((b[0] - a[0]).hypot(b[1] - a[1]) / step).ceil().max(1.0) as usize;
+            for k in 1..=m {
+                let t = k as f64 / m as f64;
+                out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_dead_end_and_chatter_are_cut_out() {
+        // A wall below y = -1 (clearance y + 1). Along y = 0 with a 2 m dead end up at x = 5,
+        // then 40 zig-zags of 5 cm on the spot at x = 8 (the planner's chatter at D0).
+        let clear = |q: [f64; 2]| q[1] + 1.0;
+        let mut points = polyline(&[[0.0, 0.0], [5.0, 0.0], [5.0, 2.0], [5.0, 0.05]], 0.1);
+        points.extend(
+            polyline(&[[5.0, 0.05], [8.0, 0.0]], 0.1)
+                .into_iter()
+                .skip(1),
+        );
+        for k in 0..40 {
+            points.push(if k % 2 == 0 { [8.05, 0.0] } else { [8.0, 0.0] });
+        }
+        points.extend(
+            polyline(&[[8.0, 0.0], [12.0, 0.0]], 0.1)
+                .into_iter()
+                .skip(1),
+        );
+        let mut c: Vec<f64> = points.iter().map(|&q| clear(q)).collect();
+        let cuts = cut_detours(&mut points, &mut c, 0.5, clear);
+        assert!(cuts >= 2, "{cuts} cuts");
+        assert_eq!(points.len(), c.len());
+        // What is left runs along y = 0, forward only, in steps of at most 0.1 m.
+        for w in points.windows(2) {
+            assert!(w[1][0] >= w[0][0] - 1e-9, "goes back: {w:?}");
+            assert!((w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) <= 0.1 + 1e-9);
+        }
+        assert!(
+            points.iter().all(|q| q[1].abs() <= 0.05 + 1e-9),
+            "{points:?}"
+        );
+        assert_eq!(points.last(), Some(&[12.0, 0.0]));
+        for (q, cq) in points.iter().zip(&c) {
+            assert!((clear(*q) - cq).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_detour_round_a_pier_is_not_cut_through_it() {
+        // A thin pier from (0, 0) to (3, 0); the path runs out along its south side at 0.5 m,
+        // round its tip and back along the north side: every short chord crosses the pier.
+        let clear = |q: [f64; 2]| {
+            let x = q[0].clamp(0.0, 3.0);
+            (q[0] - x).hypot(q[1])
+        };
+        let mut points = polyline(&[[0.0, -0.5], [3.0, -0.5]], 0.1);
+        for k in 1..=16 {
+            let a = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * k as f64 / 16.0;
+            points.push([3.0 + 0.5 * a.cos(), 0.5 * a.sin()]);
+        }
+        points.extend(polyline(&[[3.0, 0.5], [0.0, 0.5]], 0.1).into_iter().skip(1));
+        let before = points.clone();
+        let mut c: Vec<f64> = points.iter().map(|&q| clear(q)).collect();
+        assert_eq!(cut_detours(&mut points, &mut c, 0.5, clear), 0);
+        assert_eq!(points, before);
+    }
+
+    #[test]
+    fn a_sharp_turn_at_the_end_of_a_leg_run_at_an_obstacle_is_a_cusp() {
+        // A wall above y = 1.5: north-east at it, then a 80° turn to run along it at 0.5 m; the
+        // same turn 3 m off the wall is not a cusp.
+        let sched = crate::safety::SpeedSchedule::new(
+            &VesselParams::otter(),
+            1.0,
+            1.0,
+            &Default::default(),
+        );
+        let g = GuidanceGains::default();
+        let track = |corners: &[[f64; 2]], wall: f64| {
+            let pts = polyline(corners, 0.1);
+            let c = pts.iter().map(|q| wall - q[1]).collect();
+            TrackedPath::new(pts, c, true, &sched, &g)
+        };
+        let (a, d) = (80f64.to_radians(), 50f64.to_radians());
+        let corner = [0.0, 1.0];
+        let lead = [corner[0] - 3.0 * d.cos(), corner[1] - 3.0 * d.sin()];
+        let out = [
+            corner[0] + 3.0 * (d - a).cos(),
+            corner[1] + 3.0 * (d - a).sin(),
+        ];
+        let at_wall = track(&[lead, corner, out], 1.5);
+        let k = at_wall.cusp.iter().position(|&c| c).expect("no cusp");
+        let p = at_wall.points[k];
+        assert!((p[0] - corner[0]).hypot(p[1] - corner[1]) < 0.15, "{p:?}");
+        assert_eq!(at_wall.limit[k], 0.0);
+        assert!(!track(&[lead, corner, out], 4.5).cusp.iter().any(|&c| c));
     }
 }

@@ -40,7 +40,8 @@
 //! the vessel model (RK4): one slot `ΔT` under the commanded generalized force, then braking
 //! ([`brake_force`]) until the speed over ground falls below `stop_speed`. If the predicted
 //! track enters the band `D0/2` of an obstacle (or, for a boat already inside it, comes closer
-//! than it is now), the controller brakes instead and re-plans from where the boat stops.
+//! than it is now), the controller brakes instead and re-plans from where the boat stops (a
+//! boat stopped closer than `D0` first backs straight out to `D0`).
 //! The clearance of the predicted track is checked by sphere tracing: the clearance is
 //! 1-Lipschitz, so a point at clearance `c` certifies every point within `c - band` of it and
 //! only a few exact distances are needed per slot.

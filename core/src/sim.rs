@@ -29,12 +29,15 @@ use crate::flow::{FlowField, FlowMemo};
 use crate::guidance::{self, GuidanceGains, GuidanceLaw, TrackedPath};
 use crate::safety::{self, Capability, SafetyConfig, SpeedSchedule};
 use crate::scenario::{Mode, Scenario};
-use crate::vessel::{rk4_step, VesselParams, VesselState};
+use crate::vessel::{rk4_step, wrap_angle, VesselParams, VesselState};
 use crate::Vec3;
 
 /// Clearance below which the boat is in contact with an obstacle, m (a start exactly on a
 /// surface, F = 1, is not contact).
 const CONTACT: f64 = -1e-9;
+
+/// Heading error within which a boat turning on the spot after a cusp sets off again, rad.
+const ALIGNED: f64 = 0.15;
 
 /// Who moves the boat.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -284,6 +287,13 @@ pub struct Simulation {
     collided: bool,
     /// The safety layer is braking (until the boat has stopped, then it re-plans).
     braking: bool,
+    /// Stopped at a cusp and turning on the spot onto the leg after it (until the heading is
+    /// within [`ALIGNED`] of it).
+    #[serde(default)]
+    aligning: bool,
+    /// The last cusp of the tracked path the boat has stopped and turned at (index + 1; 0: none).
+    #[serde(default)]
+    cusp_done: usize,
     safety_interventions: u64,
     replans: u64,
     /// Last exact clearance `(position, clearance)` of the contact check (1-Lipschitz bound).
@@ -367,6 +377,8 @@ impl Simulation {
             arrived: false,
             collided: false,
             braking: false,
+            aligning: false,
+            cusp_done: 0,
             safety_interventions: 0,
             replans: 0,
             contact_ref: ([start.x, start.y], f64::NEG_INFINITY),
@@ -405,22 +417,62 @@ impl Simulation {
     /// where it stalled). Counted in `replans`.
     fn plan_from_boat(&mut self) {
         let p = Vec3::new(self.state.eta[0], self.state.eta[1], 0.0);
-        let plan = crate::planner::plan(&self.flow, p);
+        // A boat closer than D0 (stopped by the safety layer, pushed) first backs out of the
+        // band: the plan starts where the clearance is D0 again, straight out along the
+        // clearance's gradient (a plan from inside the band runs along it, and every stop and
+        // re-plan there would let the boat creep closer).
+        let escape = self.escape_point(p);
+        let plan = crate::planner::plan(&self.flow, escape.unwrap_or(p));
         let mut points: Vec<Vec3> = plan.points;
+        if escape.is_some() {
+            points.insert(0, p);
+        }
         let goal = self.flow.goal();
         if plan.reached && points.last().is_some_and(|q| (q - goal).norm() > 1e-9) {
             points.push(goal);
         }
-        let clearance = crate::metrics::point_clearances(&points, self.flow.obstacles());
+        let mut clearance = crate::metrics::point_clearances(&points, self.flow.obstacles());
+        let mut points: Vec<[f64; 2]> = points.iter().map(|q| [q.x, q.y]).collect();
+        if self.config.guidance.cut_detours {
+            let flow = &self.flow;
+            guidance::cut_detours(
+                &mut points,
+                &mut clearance,
+                self.config.scenario.planner.d0,
+                |q| flow.clearance(&Vec3::new(q[0], q[1], 0.0)),
+            );
+        }
         self.track = TrackedPath::new(
-            points.iter().map(|q| [q.x, q.y]).collect(),
+            points,
             clearance,
             plan.reached,
             &self.sched,
             &self.config.guidance,
         );
         self.segment = 0;
+        self.aligning = false;
+        self.cusp_done = 0;
         self.replans += 1;
+    }
+
+    /// Where a boat at `p` closer than `D0` to an obstacle gets `D0` (+ 1 cm) back, straight
+    /// out along the clearance's gradient; `None` beyond `D0`, in contact, or where that
+    /// does not gain clearance (between two obstacles closer than `2 D0`).
+    fn escape_point(&self, p: Vec3) -> Option<Vec3> {
+        let d0 = self.config.scenario.planner.d0;
+        let c0 = self.flow.clearance(&p);
+        if !(c0 < d0 && c0 > 0.0) {
+            return None;
+        }
+        let h = 1e-3;
+        let dc = |d: Vec3| self.flow.clearance(&(p + d)) - self.flow.clearance(&(p - d));
+        let g = Vec3::new(dc(Vec3::new(h, 0.0, 0.0)), dc(Vec3::new(0.0, h, 0.0)), 0.0);
+        let n = g.norm();
+        if n < 1e-9 {
+            return None;
+        }
+        let q = p + g * ((d0 + 0.01 - c0) / n);
+        (self.flow.clearance(&q) > c0 + 0.5 * (d0 - c0)).then_some(q)
     }
 
     /// Moving harbour: tracks `points` (a plan made outside, [`crate::moving::Replanner`],
@@ -466,6 +518,7 @@ impl Simulation {
             &self.config.guidance,
         );
         self.segment = keep.unwrap_or(0);
+        self.cusp_done = 0;
         self.speed_cap = speed_cap;
         self.external = true;
         self.update_arrival();
@@ -784,7 +837,17 @@ impl Simulation {
             return (out.td, [0.0; 2]);
         }
         let la_window = 0.5 + u_now;
+        let before = self.segment;
         let mut proj = self.track.project(pos, &mut self.segment, la_window);
+        // (A path made outside is sliced afresh every slot: its owner handles its cusps.)
+        if let Some(j) = (before + 1..=self.segment)
+            .rev()
+            .find(|&j| self.track.cusp[j] && j + 1 > self.cusp_done && !self.external)
+        {
+            // Projected past a cusp it has not stopped at: stop and turn there all the same.
+            self.aligning = true;
+            self.cusp_done = j + 1;
+        }
         if let Some(pr) = proj {
             let far = law == GuidanceLaw::Flow && self.clearance > far_clearance;
             let limit = if far {
@@ -806,6 +869,8 @@ impl Simulation {
             if let Some(j) = self.track.cusp_ahead(pr.segment, pr.s, 0.1) {
                 if u_now < self.config.safety.stop_speed {
                     self.segment = j + 1;
+                    self.aligning = j + 1 > self.cusp_done && !self.external;
+                    self.cusp_done = self.cusp_done.max(j + 1);
                     proj = self.track.project(pos, &mut self.segment, la_window);
                 }
             }
@@ -841,6 +906,36 @@ impl Simulation {
             .min((0.5 / kappa.max(1e-9)).max(gg.min_lookahead))
             .min((2.0 * clear).max(gg.min_lookahead));
         let mut speed = u_sched.min(0.25 * om * la);
+        let mut align_course = None;
+        if self.aligning {
+            // After a cusp: turn on the spot until the heading the law will want at this speed
+            // is within `ALIGNED` (a boat that sets off still turning drifts sideways, and a
+            // cusp is where the path met an obstacle).
+            let c = inputs.current;
+            // The course of the leg after the cusp (the projection's own averages over the
+            // cusp, half way round).
+            let j = self
+                .cusp_done
+                .saturating_sub(1)
+                .min(self.track.points.len() - 1);
+            let (a, b) = (
+                self.track.points[j],
+                self.track.at(j, self.track.s[j] + 0.5),
+            );
+            let chi = (b[1] - a[1]).atan2(b[0] - a[0]);
+            let u = speed.max(0.1);
+            let w = [u * chi.cos() - c[0], u * chi.sin() - c[1]];
+            let e = wrap_angle(w[1].atan2(w[0]) - self.state.eta[2]);
+            let r = self.state.nu[2].abs();
+            // (Within twice that once the turn has died out: the fitted thrust's levels leave
+            // the heading loop a dead band.)
+            if (e.abs() < ALIGNED && r < 0.1) || (e.abs() < 2.0 * ALIGNED && r < 0.03) {
+                self.aligning = false;
+            } else {
+                speed = 0.0;
+                align_course = Some(chi);
+            }
+        }
         if let Some(cap) = self.speed_cap {
             speed = speed.min(cap);
         }
@@ -861,6 +956,9 @@ impl Simulation {
             if v.x.hypot(v.y) > 1e-9 {
                 course = v.y.atan2(v.x);
             }
+        }
+        if let Some(chi) = align_course {
+            course = chi;
         }
         // Yaw-rate feed-forward r_d = U κ at `preview` m ahead of the boat's projection.
         let mut j = pr.segment;

@@ -7,13 +7,15 @@
 //! Issue 9's bar, wherever the plan reaches the goal: no contact, flown clearance at least
 //! `D0 - 0.05 m`, arrival, and a median time ratio (time to goal) / (plan length / cruise
 //! speed) of at most 1.5. The test prints every figure against that bar and asserts the part
-//! that is met today:
-//! - Otter, both laws: no contact in any run, the flown track stays outside the safety layer's
-//!   band `D0/2` (less 0.05 m of quantisation), at least 94 % arrive, median ratio ≤ 1.5;
-//! - CyberShip II: regression bounds only (it still touches on some scenes, see the README).
+//! that is met today, both vessels, both laws:
+//! - no contact in any run, and every run arrives;
+//! - the flown track stays outside the safety layer's band `D0/2` with room to spare (at least
+//!   0.35 m), and at most 12 of the 100 runs come closer than `D0 - 0.05 m`;
+//! - Otter: median ratio ≤ 1.5 (CyberShip II, slow and without sway control, is at 1.55 with
+//!   flow guidance and 1.93 with LOS: printed, not asserted).
 //!
-//! `D0 - 0.05 m` on every scene is NOT met yet (about 30 of 100 Otter runs come closer); the
-//! count is printed.
+//! `D0 - 0.05 m` on every scene is NOT met yet (5-10 runs of 100 come to 0.39-0.45 m); the count
+//! is printed.
 
 use rescue_core::guidance::GuidanceLaw;
 use rescue_core::harbour::{harbour_scene, HarbourConfig};
@@ -126,22 +128,24 @@ fn harbour_scenes_are_flown_without_contact() {
                 m.planned >= 90,
                 format!("only {} plans reach the goal", m.planned),
             );
+            check(m.collided == 0, format!("{} runs touched", m.collided));
+            check(
+                m.arrived == m.planned,
+                format!("{} of {} arrived", m.arrived, m.planned),
+            );
+            check(
+                m.worst.0 >= 0.35,
+                format!("flown clearance {:.3} m (seed {})", m.worst.0, m.worst.1),
+            );
+            check(
+                m.below_bar <= 12,
+                format!("{} runs closer than D0 - 0.05", m.below_bar),
+            );
             if vessel.name == "otter" {
-                check(m.collided == 0, format!("{} runs touched", m.collided));
-                check(
-                    m.worst.0 >= 0.5 * d0 - 0.05,
-                    format!("flown clearance {:.3} m (seed {})", m.worst.0, m.worst.1),
-                );
-                check(arrival >= 0.94, format!("arrival {arrival:.2}"));
                 check(
                     m.median_ratio <= 1.5,
                     format!("median time ratio {:.2}", m.median_ratio),
                 );
-            } else {
-                // Regression bounds of what CyberShip II does today (flow: 79 arrived, 10
-                // contacts; LOS: 82 arrived, 8 contacts).
-                check(arrival >= 0.74, format!("arrival {arrival:.2}"));
-                check(m.collided <= 13, format!("{} runs touched", m.collided));
             }
         }
     }
