@@ -104,6 +104,13 @@ pub struct GuidanceGains {
     /// ([`cut_detours`]).
     #[serde(default = "yes")]
     pub cut_detours: bool,
+    /// Whether a sharp turn at the end of a leg that runs at an obstacle is a cusp
+    /// ([`KINK_TURN`]). Off by default (a tracker that stops short of a cusp and cuts to the
+    /// leg after it, as the bridge's thruster control does, comes closer for it); the
+    /// simulation's law ([`crate::sim::SimConfig::new`]), which stops at the cusp and turns on
+    /// the spot there, switches it on.
+    #[serde(default)]
+    pub kink_cusps: bool,
     /// The speed schedule's vessel shares and design stopping distance.
     pub schedule: crate::safety::ScheduleParams,
 }
@@ -134,6 +141,7 @@ impl Default for GuidanceGains {
             far_clearance: 2.5,
             replan_deviation: 0.5,
             cut_detours: true,
+            kink_cusps: false,
             schedule: crate::safety::ScheduleParams::default(),
         }
     }
@@ -433,7 +441,11 @@ impl TrackedPath {
                 // obstacle (its clearance falls by more than `KINK_APPROACH` m per m over the
                 // last `w`) close to it (within `slow_clearance`): a boat that rounds it
                 // overshoots towards the obstacle.
-                if !cusp[k] && th.abs() > KINK_TURN && path.clearance[k] < g.slow_clearance {
+                if g.kink_cusps
+                    && !cusp[k]
+                    && th.abs() > KINK_TURN
+                    && path.clearance[k] < g.slow_clearance
+                {
                     let mut j = k;
                     while j > 0 && path.s[j] > path.s[k] - w {
                         j -= 1;
@@ -1026,18 +1038,21 @@ mod tests {
     #[test]
     fn a_sharp_turn_at_the_end_of_a_leg_run_at_an_obstacle_is_a_cusp() {
         // A wall above y = 1.5: north-east at it, then a 80° turn to run along it at 0.5 m; the
-        // same turn 3 m off the wall is not a cusp.
+        // same turn 3 m off the wall is not a cusp, nor is it with `kink_cusps` off.
         let sched = crate::safety::SpeedSchedule::new(
             &VesselParams::otter(),
             1.0,
             1.0,
             &Default::default(),
         );
-        let g = GuidanceGains::default();
-        let track = |corners: &[[f64; 2]], wall: f64| {
+        let on = GuidanceGains {
+            kink_cusps: true,
+            ..GuidanceGains::default()
+        };
+        let track = |corners: &[[f64; 2]], wall: f64, g: &GuidanceGains| {
             let pts = polyline(corners, 0.1);
             let c = pts.iter().map(|q| wall - q[1]).collect();
-            TrackedPath::new(pts, c, true, &sched, &g)
+            TrackedPath::new(pts, c, true, &sched, g)
         };
         let (a, d) = (80f64.to_radians(), 50f64.to_radians());
         let corner = [0.0, 1.0];
@@ -1046,11 +1061,19 @@ mod tests {
             corner[0] + 3.0 * (d - a).cos(),
             corner[1] + 3.0 * (d - a).sin(),
         ];
-        let at_wall = track(&[lead, corner, out], 1.5);
+        let at_wall = track(&[lead, corner, out], 1.5, &on);
         let k = at_wall.cusp.iter().position(|&c| c).expect("no cusp");
         let p = at_wall.points[k];
         assert!((p[0] - corner[0]).hypot(p[1] - corner[1]) < 0.15, "{p:?}");
         assert_eq!(at_wall.limit[k], 0.0);
-        assert!(!track(&[lead, corner, out], 4.5).cusp.iter().any(|&c| c));
+        assert!(!track(&[lead, corner, out], 4.5, &on)
+            .cusp
+            .iter()
+            .any(|&c| c));
+        let off = GuidanceGains::default();
+        assert!(!track(&[lead, corner, out], 1.5, &off)
+            .cusp
+            .iter()
+            .any(|&c| c));
     }
 }

@@ -80,7 +80,8 @@ pub struct SimConfig {
 
 impl SimConfig {
     /// Defaults for a scenario and vessel: the boat inside, `N = 10`, `ΔT = 0.2 s`,
-    /// `γ = F̂ΔT/(2N)`, flow guidance with the default gains, `dt = 0.02 s`, `ε = 1e-4`, heading
+    /// `γ = F̂ΔT/(2N)`, flow guidance with the default gains (and the sharp turns of legs run at
+    /// an obstacle as cusps, [`GuidanceGains::kink_cusps`]), `dt = 0.02 s`, `ε = 1e-4`, heading
     /// along the initial flow, time limit `60 s + 4 × (straight distance / speed)`.
     pub fn new(scenario: Scenario, vessel: VesselParams) -> Result<Self, Error> {
         scenario.validate()?;
@@ -92,7 +93,10 @@ impl SimConfig {
             vessel,
             control: ControlMode::Boat,
             fitting: FittingParams::default(),
-            guidance: GuidanceGains::default(),
+            guidance: GuidanceGains {
+                kink_cusps: true,
+                ..GuidanceGains::default()
+            },
             dt: 0.02,
             allocation_epsilon: DEFAULT_EPSILON,
             initial_heading: None,
