@@ -146,12 +146,15 @@ fn random_crossing_traffic_on_harbour_scenes() {
             seed += 1;
             continue;
         }
-        // The static closed loop on the scene without traffic: the safety to match.
+        // The static closed loop on the scene without traffic: the safety to match (with the
+        // tracking law the moving run gets: its path is made outside, so neither the static
+        // loop's dead-end cut nor its kink cusps apply to it).
         let fixed = {
             use rescue_core::sim::{SimConfig, SimInputs, Simulation};
-            let mut sim =
-                Simulation::new(SimConfig::new(sc.clone(), VesselParams::otter()).unwrap())
-                    .unwrap();
+            let mut cfg = SimConfig::new(sc.clone(), VesselParams::otter()).unwrap();
+            cfg.guidance.cut_detours = false;
+            cfg.guidance.kink_cusps = false;
+            let mut sim = Simulation::new(cfg).unwrap();
             let mut least = f64::INFINITY;
             while sim.time() < sim.config().time_limit {
                 let o = sim.step(0.2, &SimInputs::default()).unwrap();
