@@ -11,10 +11,10 @@
 //! - no contact in any run, and every run arrives;
 //! - the flown track stays outside the safety layer's band `D0/2` with room to spare (at least
 //!   0.35 m), and at most 12 of the 100 runs come closer than `D0 - 0.05 m`;
-//! - Otter: median ratio ≤ 1.5 (CyberShip II, slow and without sway control, is at 1.55 with
+//! - Otter: median ratio ≤ 1.5 (CyberShip II, slow and without sway control, is at 1.57 with
 //!   flow guidance and 1.93 with LOS: printed, not asserted).
 //!
-//! `D0 - 0.05 m` on every scene is NOT met yet (5-10 runs of 100 come to 0.39-0.45 m); the count
+//! `D0 - 0.05 m` on every scene is NOT met yet (5-10 runs of 100 come to 0.38-0.45 m); the count
 //! is printed.
 
 use rescue_core::guidance::GuidanceLaw;
