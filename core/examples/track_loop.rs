@@ -64,7 +64,11 @@ fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
                 "replan_deviation" => g.replan_deviation = x,
                 "yaw_share" => g.schedule.yaw_share = x,
                 "decel_share" => g.schedule.decel_share = x,
-                "band_fraction" => cfg.safety.band_fraction = x,
+                "band_fraction" => {
+                    cfg.safety.band_fraction = x;
+                    cfg.safety.floor_fraction = cfg.safety.floor_fraction.min(x);
+                }
+                "floor_fraction" => cfg.safety.floor_fraction = x,
                 "cut_detours" => g.cut_detours = x != 0.0,
                 _ => panic!("GAINS: unknown gain {k}"),
             }
@@ -76,8 +80,25 @@ fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
     let cruise = sim.schedule().cruise;
     // Generous: 60 s plus four times the plan at cruise speed.
     let limit = 60.0 + 4.0 * len / cruise;
+    // CURRENT=1: the paper test's 0.3 m/s cross current and 150 N push at t = 31-33 s.
+    let current = std::env::var("CURRENT").is_ok_and(|v| v == "1");
+    let c = 0.3 * std::f64::consts::FRAC_1_SQRT_2;
+    let inputs = move |t: f64| {
+        if !current {
+            return SimInputs::default();
+        }
+        SimInputs {
+            current: [c, -c],
+            disturbance: if (31.0..33.0).contains(&t) {
+                [0.0, 150.0, 0.0]
+            } else {
+                [0.0; 3]
+            },
+            ..SimInputs::default()
+        }
+    };
     let f = if planned {
-        sim.fly(limit, &|_| SimInputs::default()).unwrap()
+        sim.fly(limit, &inputs).unwrap()
     } else {
         Flight {
             last: sim.outputs(),

@@ -307,7 +307,8 @@ pub fn heading_omega(p: &VesselParams, g: &GuidanceGains) -> f64 {
 /// heading in a turn; clamped to ±0.5 rad and only above 0.1 m/s of surge). The surge speed is
 /// `speed` scaled by `clamp((cos e - cos e_s)/(1 - cos e_s), 0, 1)`, `e` the heading error and
 /// `e_s` [`GuidanceGains::spot_turn`]: beyond `e_s` the boat turns on the spot (differential
-/// thrust) before it moves on. At zero speed the heading still turns to `course`.
+/// thrust) before it moves on, held over ground (see below). At zero speed the heading turns
+/// to `course` itself and the boat is held over ground as in a spot turn.
 pub fn track_force(
     p: &VesselParams,
     g: &GuidanceGains,
@@ -326,7 +327,12 @@ pub fn track_force(
     let (sc, cc) = course.sin_cos();
     let w = [speed * cc - c[0], speed * sc - c[1]];
     let ws = w[0].hypot(w[1]);
-    let chi_w = if ws > 1e-6 { w[1].atan2(w[0]) } else { course };
+    // (At zero speed: the heading `course` itself, the boat held over ground below.)
+    let chi_w = if ws > 1e-6 && speed > 1e-9 {
+        w[1].atan2(w[0])
+    } else {
+        course
+    };
     let (sn, cs) = psi.sin_cos();
     let ur = s.nu[0] - (cs * c[0] + sn * c[1]);
     let vr = s.nu[1] - (-sn * c[0] + cs * c[1]);
@@ -338,12 +344,22 @@ pub fn track_force(
     let heading = chi_w - beta;
     let e = wrap_angle(heading - psi);
     let ce = g.spot_turn.min(std::f64::consts::PI).cos();
-    let f = ((e.cos() - ce) / (1.0 - ce)).clamp(0.0, 1.0);
+    let f = if speed > 1e-9 {
+        ((e.cos() - ce) / (1.0 - ce)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let mut out = loops(p, g, s, c, heading, ws * f, yaw_rate_ff);
-    if f == 0.0 && ur > 0.0 {
-        // Turning on the spot: the surge brought to rest within about a second (a turn that
-        // keeps drifting on drifts towards whatever made the path turn).
-        out.td[0] = out.td[0].min(-p.m11 * 5.0 * g.speed_gain * ur);
+    if f == 0.0 {
+        // Turning on the spot: held over ground, not only in the water (a turn that drifts
+        // drifts towards whatever made the path turn, and a current sets the boat on): the
+        // speeds over ground `u`, `v` brought to 0 within `1/(5 k_u)` (eq 11 with the current,
+        // as in [`crate::safety::brake_force`]; `Y` only for a vessel with a side thruster).
+        let (uc, vc) = (s.nu[0] - ur, s.nu[1] - vr);
+        let (u, v, r) = (s.nu[0], s.nu[1], s.nu[2]);
+        let k = 5.0 * g.speed_gain;
+        out.td[0] = p.m11 * (-k * u - r * vc) - p.m22 * vr * r + p.d11 * ur;
+        out.td[1] = p.m22 * (-k * v + r * uc) + p.m11 * ur * r + p.d22 * vr;
     }
     out
 }

@@ -37,11 +37,22 @@
 //! *before* a sharp turn, a narrow passage and the goal, not after them.
 //!
 //! **Safety layer** ([`predict_stop`]). Every control slot the boat's motion is predicted with
-//! the vessel model (RK4): one slot `ΔT` under the commanded generalized force, then braking
-//! ([`brake_force`]) until the speed over ground falls below `stop_speed`. If the predicted
-//! track enters the band `D0/2` of an obstacle (or, for a boat already inside it, comes closer
-//! than it is now), the controller brakes instead and re-plans from where the boat stops (a
-//! boat stopped closer than `D0` first backs straight out to `D0`).
+//! the vessel model (RK4) in the known current: one slot `ΔT` under the commanded generalized
+//! force, then the hold law ([`brake_force`]: station keeping over ground, the boat turned in
+//! line with the current when it cannot push sideways), as the allocation gives it
+//! ([`Attainable`]), until the boat has stopped over ground ([`is_stopped`]). If the predicted
+//! track enters the band `band_fraction·D0` (default 0.99 `D0`) of an obstacle, the controller
+//! holds the boat instead and re-plans from where it stops (a boat stopped closer than `D0`
+//! first backs straight out to `D0`). A boat already inside the band may manoeuvre as long as
+//! its predicted stop keeps the floor `floor_fraction·D0` (default 0.94 `D0`), and below the
+//! floor it may come no closer. In a current across a boat without a sway thruster, band and
+//! floor are lowered by the drift no stop can avoid (`|V_c| (π/2 / r_t + m22/d22)`, the turn in
+//! line), never below `D0/2` (the band).
+//!
+//! Why near `D0` and not `D0/2`: the band is where the layer acts, and the flown track comes
+//! a few centimetres inside it (the fitted thrust levels, the prediction's step); with `D0/2`
+//! 7 of 100 harbour runs came closer than `D0 - 0.05`, with `0.99 D0` none
+//! (`core/tests/tracking_harbour.rs`).
 //! The clearance of the predicted track is checked by sphere tracing: the clearance is
 //! 1-Lipschitz, so a point at clearance `c` certifies every point within `c - band` of it and
 //! only a few exact distances are needed per slot.
@@ -52,7 +63,7 @@ use crate::error::{check_positive, Error};
 use crate::vessel::{rk4_step, VesselParams, VesselState};
 
 /// What the vessel's thrusters can give (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Capability {
     /// Largest forward surge force `X⁺`, N.
     pub max_surge: f64,
@@ -247,6 +258,11 @@ pub struct SafetyConfig {
     pub enabled: bool,
     /// The band as a fraction of `D0` (the issue's `D0/2`: 0.5).
     pub band_fraction: f64,
+    /// The floor as a fraction of `D0` (at most `band_fraction`): a boat already inside the
+    /// band may manoeuvre (turn, back out, drift while it turns) as long as its predicted stop
+    /// keeps the floor; below the floor it may not come any closer.
+    #[serde(default = "default_floor")]
+    pub floor_fraction: f64,
     /// Speed over ground below which the boat counts as stopped, m/s.
     pub stop_speed: f64,
     /// Longest prediction, s.
@@ -256,11 +272,13 @@ pub struct SafetyConfig {
 }
 
 impl Default for SafetyConfig {
-    /// On, band `D0/2`, stopped below 0.03 m/s, predictions up to 30 s in 0.1 s steps.
+    /// On, band `0.99 D0` (floor `0.94 D0`), stopped below 0.03 m/s, predictions up to 30 s in
+    /// 0.1 s steps.
     fn default() -> Self {
         Self {
             enabled: true,
-            band_fraction: 0.5,
+            band_fraction: 0.99,
+            floor_fraction: 0.94,
             stop_speed: 0.03,
             horizon: 30.0,
             step: 0.1,
@@ -268,9 +286,20 @@ impl Default for SafetyConfig {
     }
 }
 
+fn default_floor() -> f64 {
+    SafetyConfig::default().floor_fraction
+}
+
 impl SafetyConfig {
     /// Checks every number.
     pub fn validate(&self) -> Result<(), Error> {
+        if !(self.floor_fraction >= 0.0 && self.floor_fraction <= self.band_fraction) {
+            return Err(Error::OutOfRange {
+                what: "safety.floor_fraction".into(),
+                value: self.floor_fraction,
+                expected: format!("in [0, band_fraction = {}]", self.band_fraction),
+            });
+        }
         if !(self.band_fraction >= 0.0 && self.band_fraction < 1.0) {
             return Err(Error::OutOfRange {
                 what: "safety.band_fraction".into(),
@@ -284,28 +313,218 @@ impl SafetyConfig {
     }
 }
 
-/// The braking law: surge speed through the water `u_r` driven to 0 within about one slot
-/// (`X = -min(X⁻, m11 u_r / ΔT)`, never pushing a boat backwards that has stopped), sway and
-/// yaw rate damped the same way (`Y = -m22 v_r / ΔT`, `N = -m33 r / ΔT`, within the largest
-/// force and moment; a boat without a sway thruster gets no `Y`).
+/// Gains of the hold law ([`brake_force`]): the time `T` (s, about one slot `ΔT`) within
+/// which the speeds over ground are brought to 0, and the heading loop (`ω` rad/s, `ζ`) that
+/// turns the boat in line with the current.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct HoldGains {
+    /// Time constant `T` of the speed hold, s.
+    pub time: f64,
+    /// Heading loop natural frequency `ω`, rad/s.
+    pub omega: f64,
+    /// Heading loop damping ratio `ζ`.
+    pub zeta: f64,
+}
+
+/// Surge speed over ground below which the hold law turns the boat in line with the current
+/// instead of only damping its yaw rate, m/s (a boat drifting sideways with the current turns
+/// all the same).
+pub const WEATHERVANE_SPEED: f64 = 0.3;
+
+/// The braking law: the boat held **over ground** (station keeping), not only stopped in the
+/// water. From eq 11 with the current (the model's `ν̇ = ν̇_r + ν̇_c`, [`crate::vessel`]), the
+/// forces that bring the speeds over ground `u`, `v` to 0 with time constant `T`:
+/// `X = m11 (-u/T - r v_c) - m22 v_r r + d11 u_r`,
+/// `Y = m22 (-v/T + r u_c) + m11 u_r r + d22 v_r`, each within the vessel's largest force (a
+/// boat without a sway thruster gets no `Y`). A boat that cannot push sideways cannot hold
+/// against a current across it, so once its surge over ground is below [`WEATHERVANE_SPEED`] it
+/// turns bow or stern (the nearer) into the current, `ψ_c = atan2(-V_E, -V_N)` (mod π), with the
+/// heading loop `N = d33 r + (m22 - m11) u_r v_r + m33 (ω² e_ψ - 2ζω r)`; otherwise (and in
+/// still water) the yaw rate is damped, `N = d33 r + (m22 - m11) u_r v_r - m33 r / T`; within
+/// the largest moment.
 pub fn brake_force(
     p: &VesselParams,
     cap: &Capability,
     s: &VesselState,
     current: [f64; 2],
-    slot: f64,
+    g: &HoldGains,
 ) -> [f64; 3] {
+    let [u, v, r] = s.nu;
     let (sn, cs) = s.eta[2].sin_cos();
-    let ur = s.nu[0] - (cs * current[0] + sn * current[1]);
-    let x = if ur > 0.0 {
-        -(p.m11 * ur / slot).min(cap.max_reverse)
+    let uc = cs * current[0] + sn * current[1];
+    let vc = -sn * current[0] + cs * current[1];
+    let (ur, vr) = (u - uc, v - vc);
+    let t = g.time;
+    let x = (p.m11 * (-u / t - r * vc) - p.m22 * vr * r + p.d11 * ur)
+        .clamp(-cap.max_reverse, cap.max_surge);
+    let y = (p.m22 * (-v / t + r * uc) + p.m11 * ur * r + p.d22 * vr)
+        .clamp(-cap.max_sway, cap.max_sway);
+    let munk = p.d33 * r + (p.m22 - p.m11) * ur * vr;
+    let n = if current[0].hypot(current[1]) > 1e-3 && u.abs() < WEATHERVANE_SPEED {
+        let psi_c = (-current[1]).atan2(-current[0]);
+        let mut e = crate::vessel::wrap_angle(psi_c - s.eta[2]);
+        if e.abs() > std::f64::consts::FRAC_PI_2 {
+            e = crate::vessel::wrap_angle(e + std::f64::consts::PI);
+        }
+        munk + p.m33 * (g.omega * g.omega * e - 2.0 * g.zeta * g.omega * r)
     } else {
-        (p.m11 * -ur / slot).min(cap.max_surge)
+        munk - p.m33 * r / t
     };
-    let vr = s.nu[1] - (-sn * current[0] + cs * current[1]);
-    let y = (-p.m22 * vr / slot).clamp(-cap.max_sway, cap.max_sway);
-    let n = (-p.m33 * s.nu[2] / slot).clamp(-cap.max_yaw, cap.max_yaw);
-    [x, y, n]
+    [x, y, n.clamp(-cap.max_yaw, cap.max_yaw)]
+}
+
+/// Largest thruster count [`Attainable`] handles exactly.
+const ATTAINABLE_MAX: usize = 6;
+
+/// The generalized force the allocation (eq 14, regularized) gives for a demand `T_d` within
+/// the thrusters' fitted ranges: `B τ*` with `τ* = argmin ‖Bτ - T_d‖² + ε‖τ‖²` over the box,
+/// solved exactly by its active set (each thruster free, at its lower or its upper limit; the
+/// last set found is tried first, then all `3^n`). The safety layer predicts with it, so that
+/// a demand the thrusters cannot meet together (CyberShip II's bow thruster asked for sway and
+/// yaw at once) is predicted as what the boat will really get. Without thrusters (or with
+/// more than six) the demand is returned unchanged.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Attainable {
+    /// Columns of `B`.
+    columns: Vec<[f64; 3]>,
+    /// `H = BᵀB + εI`, row-major n × n.
+    h: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// The active set last found (base-3 code: 0 free, 1 lower, 2 upper).
+    last: std::cell::Cell<u32>,
+}
+
+// (Index loops: the active-set algebra reads as the formulas do.)
+#[allow(clippy::needless_range_loop)]
+impl Attainable {
+    /// For `p`'s thrusters held to `limits` (`(lowest, highest)` N per thruster) with the
+    /// allocation's regularization `epsilon`.
+    pub fn new(p: &VesselParams, limits: &[(f64, f64)], epsilon: f64) -> Self {
+        let columns: Vec<[f64; 3]> = p.thrusters.thrusters.iter().map(|t| t.column()).collect();
+        let n = columns.len();
+        if n == 0 || n > ATTAINABLE_MAX || limits.len() != n {
+            return Self::default();
+        }
+        let mut h = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                h[i * n + j] = (0..3).map(|k| columns[i][k] * columns[j][k]).sum::<f64>()
+                    + if i == j { epsilon } else { 0.0 };
+            }
+        }
+        Self {
+            columns,
+            h,
+            lower: limits.iter().map(|l| l.0).collect(),
+            upper: limits.iter().map(|l| l.1).collect(),
+            last: std::cell::Cell::new(0),
+        }
+    }
+
+    /// `B τ*` for the demand `td` (N, N, N·m).
+    pub fn force(&self, td: [f64; 3]) -> [f64; 3] {
+        let n = self.columns.len();
+        if n == 0 {
+            return td;
+        }
+        let mut c = [0.0; ATTAINABLE_MAX];
+        for (i, col) in self.columns.iter().enumerate() {
+            c[i] = col[0] * td[0] + col[1] * td[1] + col[2] * td[2];
+        }
+        let t = self
+            .candidate(self.last.get(), &c)
+            .or_else(|| {
+                (0..3u32.pow(n as u32)).find_map(|code| {
+                    let t = self.candidate(code, &c)?;
+                    self.last.set(code);
+                    Some(t)
+                })
+            })
+            .unwrap_or_else(|| {
+                // (Rounding alone cannot leave every set failing; clip zero thrust.)
+                let mut t = [0.0; ATTAINABLE_MAX];
+                for i in 0..n {
+                    t[i] = 0f64.clamp(self.lower[i], self.upper[i]);
+                }
+                t
+            });
+        let mut f = [0.0; 3];
+        for (i, col) in self.columns.iter().enumerate() {
+            for k in 0..3 {
+                f[k] += col[k] * t[i];
+            }
+        }
+        f
+    }
+
+    /// The thrusts of active set `code` if they satisfy the KKT conditions of the box QP.
+    fn candidate(&self, code: u32, c: &[f64; ATTAINABLE_MAX]) -> Option<[f64; ATTAINABLE_MAX]> {
+        let n = self.columns.len();
+        let h = |i: usize, j: usize| self.h[i * n + j];
+        let mut t = [0.0; ATTAINABLE_MAX];
+        let mut free = [0usize; ATTAINABLE_MAX];
+        let mut k = 0;
+        let mut rest = code;
+        for i in 0..n {
+            match rest % 3 {
+                0 => {
+                    free[k] = i;
+                    k += 1;
+                }
+                1 => t[i] = self.lower[i],
+                _ => t[i] = self.upper[i],
+            }
+            rest /= 3;
+        }
+        if k > 0 {
+            // H_FF t_F = c_F - H_FB t_B, Gaussian elimination with partial pivoting.
+            let mut a = [[0.0; ATTAINABLE_MAX + 1]; ATTAINABLE_MAX];
+            for r in 0..k {
+                for q in 0..k {
+                    a[r][q] = h(free[r], free[q]);
+                }
+                a[r][k] = c[free[r]] - (0..n).map(|j| h(free[r], j) * t[j]).sum::<f64>();
+            }
+            for col in 0..k {
+                let piv = (col..k).max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()))?;
+                if a[piv][col].abs() < 1e-14 {
+                    return None;
+                }
+                a.swap(col, piv);
+                for r in col + 1..k {
+                    let m = a[r][col] / a[col][col];
+                    for q in col..=k {
+                        a[r][q] -= m * a[col][q];
+                    }
+                }
+            }
+            for r in (0..k).rev() {
+                let mut x = a[r][k];
+                for q in r + 1..k {
+                    x -= a[r][q] * t[free[q]];
+                }
+                t[free[r]] = x / a[r][r];
+            }
+        }
+        // KKT: free within the box; the gradient g = Hτ - c pushes a bound thruster outwards.
+        let tol = 1e-9;
+        let mut rest = code;
+        for i in 0..n {
+            let g = (0..n).map(|j| h(i, j) * t[j]).sum::<f64>() - c[i];
+            let scale = tol * (1.0 + self.upper[i].abs() + self.lower[i].abs());
+            let ok = match rest % 3 {
+                0 => t[i] >= self.lower[i] - scale && t[i] <= self.upper[i] + scale,
+                1 => g >= -scale,
+                _ => g <= scale,
+            };
+            if !ok {
+                return None;
+            }
+            rest /= 3;
+        }
+        Some(t)
+    }
 }
 
 /// Speed over ground of `s`, m/s.
@@ -313,14 +532,60 @@ pub fn ground_speed(s: &VesselState) -> f64 {
     s.nu[0].hypot(s.nu[1])
 }
 
+/// Heading error (mod π) from the current's line within which a boat held by
+/// [`brake_force`] counts as turned in line with it, rad.
+pub const IN_LINE: f64 = 0.05;
+
+/// Whether a boat in state `s` has stopped over ground: the speed over ground below
+/// `stop_speed`, the yaw rate below 0.05 rad/s and, in a current, the boat in line with it
+/// (within [`IN_LINE`]; until then the current across it keeps setting it sideways) or slower
+/// than `stop_speed / 3` (a boat that holds its sway with a side thruster).
+pub fn is_stopped(cfg: &SafetyConfig, s: &VesselState, current: [f64; 2]) -> bool {
+    is_held(cfg, ground_speed(s), s.nu[2], s.eta[2], current)
+}
+
+/// [`is_stopped`] for a boat at heading `heading` (rad) moving at `speed` over ground (m/s)
+/// and turning at `yaw_rate` (rad/s): e.g. their averages over the last slot, for a boat whose
+/// fitted thrust levels leave it rocking about a point.
+pub fn is_held(
+    cfg: &SafetyConfig,
+    speed: f64,
+    yaw_rate: f64,
+    heading: f64,
+    current: [f64; 2],
+) -> bool {
+    if !(speed < cfg.stop_speed && yaw_rate.abs() < 0.05) {
+        return false;
+    }
+    if current[0].hypot(current[1]) <= 1e-3 || speed < cfg.stop_speed / 3.0 {
+        return true;
+    }
+    let psi_c = (-current[1]).atan2(-current[0]);
+    let e = crate::vessel::wrap_angle(psi_c - heading);
+    e.abs().min(std::f64::consts::PI - e.abs()) < IN_LINE
+}
+
+/// What the safety layer brakes with: the thrusters' capability, the hold law's gains and the
+/// force the allocation can give.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StopLaw {
+    /// Capability on the fitted ranges.
+    pub cap: Capability,
+    /// Gains of [`brake_force`].
+    pub hold: HoldGains,
+    /// The allocation's attainable force.
+    pub attainable: Attainable,
+}
+
 /// Predicts the motion of `s` for one slot under `tau` (body frame generalized force, N, N,
-/// N·m) and then under [`brake_force`] until stopped, calling `visit` with every predicted
+/// N·m) and then under [`brake_force`] (as the allocation gives it, [`Attainable`]) until
+/// stopped over ground, calling `visit` with every predicted
 /// position (NED, m); stops early when `visit` returns `false`. Returns whether it ran to the
 /// end.
 #[allow(clippy::too_many_arguments)]
 pub fn predict_stop(
     p: &VesselParams,
-    cap: &Capability,
+    law: &StopLaw,
     cfg: &SafetyConfig,
     s: &VesselState,
     tau: [f64; 3],
@@ -328,6 +593,7 @@ pub fn predict_stop(
     slot: f64,
     mut visit: impl FnMut([f64; 2]) -> bool,
 ) -> bool {
+    let cap = &law.cap;
     let mut st = *s;
     let n1 = (slot / cfg.step).ceil().max(1.0);
     let h1 = slot / n1;
@@ -338,17 +604,17 @@ pub fn predict_stop(
         }
     }
     let mut t = 0.0;
+    let hold = HoldGains {
+        time: law.hold.time.max(cfg.step),
+        ..law.hold
+    };
     while t < cfg.horizon {
-        let rel = {
-            let (sn, cs) = st.eta[2].sin_cos();
-            let ur = st.nu[0] - (cs * current[0] + sn * current[1]);
-            let vr = st.nu[1] - (-sn * current[0] + cs * current[1]);
-            ur.hypot(vr)
-        };
-        if rel < cfg.stop_speed && st.nu[2].abs() < 0.05 {
+        if is_stopped(cfg, &st, current) {
             break;
         }
-        let b = brake_force(p, cap, &st, current, slot.max(cfg.step));
+        let b = law
+            .attainable
+            .force(brake_force(p, cap, &st, current, &hold));
         st = rk4_step(p, &st, b, current, cfg.step);
         t += cfg.step;
         if !visit([st.eta[0], st.eta[1]]) {
@@ -384,6 +650,78 @@ mod tests {
         assert!((c.max_yaw - 0.395 * (119.7 + 66.7)).abs() < 1e-9);
         let cs = Capability::of(&VesselParams::cybership2());
         assert!((cs.max_surge - 1.5).abs() < 1e-9 && (cs.max_reverse - 0.8).abs() < 1e-9);
+    }
+
+    #[test]
+    fn attainable_force_is_the_allocations() {
+        // The exact active-set answer equals the QP allocator's (eq 14, clarabel + polish).
+        for p in [VesselParams::otter(), VesselParams::cybership2()] {
+            let limits: Vec<(f64, f64)> = p
+                .thrusters
+                .thrusters
+                .iter()
+                .map(|t| (-t.max_reverse, t.max_forward))
+                .collect();
+            let att = Attainable::new(&p, &limits, crate::allocation::DEFAULT_EPSILON);
+            let mut qp =
+                crate::allocation::Allocator::new(&p.thrusters, crate::allocation::DEFAULT_EPSILON)
+                    .unwrap();
+            let cap = Capability::of(&p);
+            let scale = [cap.max_surge, cap.max_sway.max(1e-3), cap.max_yaw];
+            for i in 0..7 {
+                for j in 0..7 {
+                    for k in 0..7 {
+                        let f = |m: usize, a: usize| scale[m] * (a as f64 - 3.0) / 1.5;
+                        let td = [f(0, i), f(1, j), f(2, k)];
+                        let want = qp.allocate(td).achieved;
+                        let got = att.force(td);
+                        for m in 0..3 {
+                            assert!(
+                                (got[m] - want[m]).abs() < 1e-6 * (1.0 + scale[m]),
+                                "{} {td:?}: {got:?} vs {want:?}",
+                                p.name
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_hold_law_keeps_a_boat_over_ground_in_a_current() {
+        // At rest, heading north, in 0.3 m/s of current setting it west (across the hull): the
+        // hold law turns the boat in line with the current and holds it over ground; braking
+        // in the water alone would let it drift 6 m in 20 s.
+        for p in [VesselParams::otter(), VesselParams::cybership2()] {
+            let cap = Capability::of(&p);
+            let limits: Vec<(f64, f64)> = p
+                .thrusters
+                .thrusters
+                .iter()
+                .map(|t| (-t.max_reverse, t.max_forward))
+                .collect();
+            let att = Attainable::new(&p, &limits, crate::allocation::DEFAULT_EPSILON);
+            let g = HoldGains {
+                time: 0.2,
+                omega: crate::guidance::heading_omega(
+                    &p,
+                    &crate::guidance::GuidanceGains::default(),
+                ),
+                zeta: 0.9,
+            };
+            let current = [0.0, -0.3];
+            let mut s = VesselState::default();
+            let mut far: f64 = 0.0;
+            let cfg = SafetyConfig::default();
+            for _ in 0..1000 {
+                let tau = att.force(brake_force(&p, &cap, &s, current, &g));
+                s = rk4_step(&p, &s, tau, current, 0.02);
+                far = far.max(s.eta[0].hypot(s.eta[1]));
+            }
+            assert!(is_stopped(&cfg, &s, current), "{}: {s:?}", p.name);
+            assert!(far < 1.5, "{}: drifted {far} m", p.name);
+        }
     }
 
     #[test]
@@ -442,9 +780,22 @@ mod tests {
             nu: [1.0, 0.0, 0.0],
         };
         let mut last = [0.0; 2];
+        let law = StopLaw {
+            cap,
+            hold: HoldGains {
+                time: 0.2,
+                omega: 2.5,
+                zeta: 0.9,
+            },
+            attainable: Attainable::new(
+                &p,
+                &[(-66.7, 119.7), (-66.7, 119.7), (-66.7, 119.7)],
+                1e-4,
+            ),
+        };
         let done = predict_stop(
             &p,
-            &cap,
+            &law,
             &SafetyConfig::default(),
             &s,
             [p.d11, 0.0, 0.0],

@@ -269,8 +269,8 @@ pub struct Simulation {
     segment: usize,
     /// The vessel's speed schedule.
     sched: SpeedSchedule,
-    /// The vessel's thrust capability.
-    cap: Capability,
+    /// What the safety layer brakes with (capability, hold law, attainable force).
+    stop: safety::StopLaw,
     state: VesselState,
     /// Whole internal steps done.
     ticks: u64,
@@ -300,6 +300,10 @@ pub struct Simulation {
     cusp_done: usize,
     safety_interventions: u64,
     replans: u64,
+    /// Pose at the last slot's decision while braking (the stop is judged on the slot's mean
+    /// motion too).
+    #[serde(default)]
+    slot_pose: [f64; 3],
     /// Last exact clearance `(position, clearance)` of the contact check (1-Lipschitz bound).
     contact_ref: ([f64; 2], f64),
     /// Moving harbour ([`Simulation::set_vessels`]): vessels as of `vessels_t0`, moving at
@@ -341,6 +345,15 @@ impl Simulation {
         // predicts must be one the fitted thrusts give).
         let limits: Vec<(f64, f64)> = grids.iter().map(LevelGrid::range).collect();
         let cap = Capability::with_limits(&config.vessel, &limits);
+        let stop = safety::StopLaw {
+            cap,
+            hold: safety::HoldGains {
+                time: config.fitting.slot,
+                omega: guidance::heading_omega(&config.vessel, &config.guidance),
+                zeta: config.guidance.heading_zeta,
+            },
+            attainable: safety::Attainable::new(&config.vessel, &limits, config.allocation_epsilon),
+        };
         let quantizer = OnlineQuantizer::new(grids, config.fitting.slot)?;
         let slot_ticks = config.slot_ticks()?;
         let cruise = config
@@ -365,7 +378,7 @@ impl Simulation {
             track: TrackedPath::default(),
             segment: 0,
             sched,
-            cap,
+            stop,
             state,
             ticks: 0,
             partial: 0.0,
@@ -385,6 +398,7 @@ impl Simulation {
             cusp_done: 0,
             safety_interventions: 0,
             replans: 0,
+            slot_pose: [start.x, start.y, 0.0],
             contact_ref: ([start.x, start.y], f64::NEG_INFINITY),
             vessels: Vec::new(),
             vessels_t0: 0.0,
@@ -963,7 +977,9 @@ impl Simulation {
                 self.aligning = false;
             } else {
                 speed = 0.0;
-                align_course = Some(chi);
+                // (The heading it will want, crabbed into the current: at zero speed the law
+                // turns the boat to the course it is given and holds it over ground.)
+                align_course = Some(w[1].atan2(w[0]));
             }
         }
         if let Some(cap) = self.speed_cap {
@@ -1016,9 +1032,28 @@ impl Simulation {
     /// one that closes on a boat that is not: that is the planner's part).
     fn stop_enters_band(&self, tau: [f64; 3], current: [f64; 2]) -> bool {
         let cfg = &self.config;
-        let band = cfg.safety.band_fraction * cfg.scenario.planner.d0;
+        let d0 = cfg.scenario.planner.d0;
+        // In a current across the boat a vessel that cannot push sideways drifts while the hold
+        // law turns it in line (no stop can avoid that): the band is lowered by that drift,
+        // `|V_c| (π/2 / r_t + m22/d22)`, but never below `D0/2`.
+        let p = &cfg.vessel;
+        let vc = current[0].hypot(current[1]);
+        let drift = if self.stop.cap.max_sway < p.d22 * vc {
+            vc * (std::f64::consts::FRAC_PI_2 / self.sched.turn_rate.max(1e-6) + p.m22 / p.d22)
+        } else {
+            0.0
+        };
+        let lowest = (0.5 * d0).min(cfg.safety.floor_fraction * d0);
+        let band = (cfg.safety.band_fraction * d0 - drift).max(lowest);
+        let floor = (cfg.safety.floor_fraction * d0 - drift).max(lowest);
         let c0 = self.clearance;
-        let need = if c0 > band { band } else { c0 - 1e-3 };
+        let need = if c0 > band {
+            band
+        } else if c0 > floor + 1e-3 {
+            floor
+        } else {
+            c0 - 1e-3
+        };
         let mut r = ([self.state.eta[0], self.state.eta[1]], c0);
         let mut enters = false;
         let (now, boat) = (self.time(), [self.state.eta[0], self.state.eta[1]]);
@@ -1040,7 +1075,7 @@ impl Simulation {
         let mut visit = 0.0;
         safety::predict_stop(
             &cfg.vessel,
-            &self.cap,
+            &self.stop,
             &cfg.safety,
             &self.state,
             tau,
@@ -1103,6 +1138,9 @@ impl Simulation {
         };
         let mut cont = self.allocate(td);
         let safety_on = self.config.safety.enabled && !self.collided;
+        if !self.braking {
+            self.slot_pose = self.state.eta;
+        }
         if safety_on && !self.braking && !self.arrived {
             // The commanded force and the known external force (held over the prediction).
             let f = self.config.vessel.thrusters.generalized_force(&cont);
@@ -1114,13 +1152,17 @@ impl Simulation {
             }
         }
         if self.braking {
-            let slot = self.config.fitting.slot;
-            let st = &self.state;
-            let (sn, cs) = st.eta[2].sin_cos();
             let c = inputs.current;
-            let rel =
-                (st.nu[0] - (cs * c[0] + sn * c[1])).hypot(st.nu[1] - (-sn * c[0] + cs * c[1]));
-            let stopped = rel < self.config.safety.stop_speed && st.nu[2].abs() < 0.05;
+            // Stopped now, or on average over the last slot (the fitted levels can leave a
+            // held boat rocking about a point faster than `stop_speed`).
+            let (q, slot) = (self.slot_pose, self.config.fitting.slot);
+            let e = &self.state.eta;
+            let moved = (e[0] - q[0]).hypot(e[1] - q[1]) / slot;
+            let turned = wrap_angle(e[2] - q[2]) / slot;
+            let stopped = safety::is_stopped(&self.config.safety, &self.state, c)
+                || (safety::ground_speed(&self.state) < 2.0 * self.config.safety.stop_speed
+                    && safety::is_held(&self.config.safety, moved, turned, e[2], c));
+            self.slot_pose = *e;
             if stopped && self.config.open_loop.is_none() {
                 // Stopped: plan again from here and go on (the next slot checks the new command).
                 self.braking = false;
@@ -1128,7 +1170,13 @@ impl Simulation {
                 (td, vd) = self.guide(inputs);
                 cont = self.allocate(td);
             } else {
-                td = safety::brake_force(&self.config.vessel, &self.cap, &self.state, c, slot);
+                td = safety::brake_force(
+                    &self.config.vessel,
+                    &self.stop.cap,
+                    &self.state,
+                    c,
+                    &self.stop.hold,
+                );
                 vd = [0.0; 2];
                 cont = self.allocate(td);
             }

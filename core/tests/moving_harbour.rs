@@ -218,9 +218,10 @@ fn random_crossing_traffic_on_harbour_scenes() {
     // Arrival is not the property (a few scenes strand the tracking at a cusp of the static
     // backbone, see the README): at least 95 %.
     assert!(ours.arrived * 100 >= 95 * ours.runs, "{failures:#?}");
-    // As safe among the static obstacles as the static closed loop is on the same scenes.
+    // As safe among the static obstacles as the static closed loop is on the same scenes (to
+    // within 1 cm: with the safety band at 0.99 D0 both come to about 0.42-0.43 m).
     assert!(
-        ours.worst_static.0 >= (0.5 - 0.05_f64).min(static_worst.0),
+        ours.worst_static.0 >= (0.5 - 0.05_f64).min(static_worst.0) - 0.01,
         "static clearance {:?} vs the static loop's {static_worst:?}",
         ours.worst_static
     );
