@@ -198,19 +198,27 @@ def test_mission_request_only_vehicle_with_home_slot_gets_full_mission(tmp_path,
     s = json.loads(summary.read_text())
     wps = s["waypoints"]
     assert s["report"]["uploaded"] and s["report"]["until_met"]
-    # home slot + every waypoint
-    assert v.count == len(wps) + 1, (v.count, len(wps))
+    # home slot, a waypoint where the boat is (a boat in AUTO loiters until its first
+    # navigation item starts), then every waypoint, each leg's speed set before it
+    # (DO_CHANGE_SPEED, at most the scenario's C = 1 m/s, one for the first leg)
     assert sorted(v.items) == list(range(v.count))
     home = v.items[0]
     assert abs(home.x / 1e7 - HOME[0]) < 1e-6 and abs(home.y / 1e7 - HOME[1]) < 1e-6
-    for seq in range(1, v.count):
-        it = v.items[seq]
-        assert it.command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT
+    nav = [v.items[q] for q in range(1, v.count)
+           if v.items[q].command == mavutil.mavlink.MAV_CMD_NAV_WAYPOINT]
+    speeds = [v.items[q] for q in range(1, v.count)
+              if v.items[q].command == mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED]
+    assert len(nav) + len(speeds) == v.count - 1
+    assert v.items[2].command == mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED
+    assert all(0.0 < it.param2 <= 1.0 for it in speeds), [it.param2 for it in speeds]
+    assert len(nav) == len(wps), (len(nav), len(wps))
+    assert math.hypot(*wps[0]) < 0.05, "the first waypoint is where the boat is"
+    for k, it in enumerate(nav):
         assert it.frame == mavutil.mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-        assert it.autocontinue == 1 and it.param1 == 0
+        assert it.autocontinue == 1 and it.param1 in (0, 1)
         n, e = local_ne(it.x / 1e7, it.y / 1e7, HOME)
-        wn, we = wps[seq - 1]
-        assert math.hypot(n - wn, e - we) < 0.05, (seq, (n, e), (wn, we))
+        wn, we = wps[k]
+        assert math.hypot(n - wn, e - we) < 0.05, (k, (n, e), (wn, we))
     # the mission ends on the goal of the scenario (40, 40)
     last = v.items[v.count - 1]
     n, e = local_ne(last.x / 1e7, last.y / 1e7, HOME)

@@ -92,14 +92,20 @@ def test_the_bridge_takes_a_southern_home_after_a_space(tmp_path):
         try:
             gcs.m.mav.mission_request_list_send(1, 1, mav.MAV_MISSION_TYPE_MISSION)
             c = gcs.recv("MISSION_COUNT", timeout=5)
-            assert c is not None and c.count == len(wps) + 1, (c, len(wps))
+            assert c is not None, "no MISSION_COUNT"
+            nav = []
             for seq in range(1, c.count):
                 gcs.m.mav.mission_request_int_send(1, 1, seq, mav.MAV_MISSION_TYPE_MISSION)
                 it = gcs.recv("MISSION_ITEM_INT", timeout=5, cond=lambda m, q=seq: m.seq == q)
                 assert it is not None, seq
-                n, e = wps[seq - 1]
+                # the legs' speeds (DO_CHANGE_SPEED) come between the waypoints
+                if it.command == mav.MAV_CMD_NAV_WAYPOINT:
+                    nav.append(it)
+            assert len(nav) == len(wps), (len(nav), len(wps))
+            for k, it in enumerate(nav):
+                n, e = wps[k]
                 want = offset(home[0], home[1], n, e)
-                assert distance_m(it.x * 1e-7, it.y * 1e-7, *want) < 0.5, (seq, it, want)
+                assert distance_m(it.x * 1e-7, it.y * 1e-7, *want) < 0.5, (k, it, want)
             gcs.m.mav.mission_ack_send(1, 1, mav.MAV_MISSION_ACCEPTED, mav.MAV_MISSION_TYPE_MISSION)
         finally:
             gcs.close()

@@ -83,11 +83,11 @@ fn assert_arrived_clear(o: &Outcome) {
     assert_track_in_one_frame(o);
 }
 
-/// Thruster control (the bridge's own loops on an identified boat, `gcs::track`) keeps the
-/// planned clearance: never closer than D0 − 0.05 m to an obstacle (the rules of "the boat is as
+/// Thruster control (the bridge's own loops on an identified boat, `gcs::track`) and mission
+/// control (the mission's speeds, `gcs::corner`) keep the planned clearance: never closer than D0 − 0.05 m to an obstacle (the rules of "the boat is as
 /// safe as its plan"), and never faster over ground than the scenario's speed C (+ 5 cm/s),
 /// measured over ≥ 0.5 s of vehicle time along the bridge's track.
-fn assert_thrusters_kept_d0_and_c(o: &Outcome) {
+fn assert_kept_d0_and_c(o: &Outcome) {
     assert_arrived_clear(o);
     let s = rescue_bridge::cmd::bridge::load_scenario(&scenario_path()).unwrap();
     let (d0, c) = (s.planner.d0, s.planner.speed);
@@ -195,7 +195,10 @@ async fn mission_control_started_after_boot_reaches_the_goal_without_collision()
     ))
     .await;
     let summary = sitl.stop().await.expect("sitl summary");
-    assert_arrived_clear(&o);
+    // the boat's autopilot blends the legs at its waypoints as ArduPilot's S-curves do: the
+    // mission's speeds (DO_CHANGE_SPEED, at most C) keep the cut corners as clear as the legs
+    assert_kept_d0_and_c(&o);
+    assert!(summary.min_clearance.unwrap() >= 0.45, "{summary:?}");
     assert_eq!(summary.collision, None);
     assert_eq!(o.report.refusals, 0, "{:#?}", o.events);
 }
@@ -230,7 +233,7 @@ async fn mission_control_started_before_the_vehicle_is_up_reaches_the_goal() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn thruster_control_started_before_the_vehicle_is_up_reaches_the_goal() {
     let (o, collision) = bridge_before_vehicle(Control::Thrusters, THRUSTER_SPEEDUP).await;
-    assert_thrusters_kept_d0_and_c(&o);
+    assert_kept_d0_and_c(&o);
     assert_eq!(collision, None);
 }
 
@@ -245,7 +248,7 @@ async fn thruster_control_started_after_boot_reaches_the_goal() {
     ))
     .await;
     let summary = sitl.stop().await.expect("sitl summary");
-    assert_thrusters_kept_d0_and_c(&o);
+    assert_kept_d0_and_c(&o);
     assert_eq!(summary.collision, None);
 }
 
@@ -265,7 +268,7 @@ async fn thruster_run(output: ThrusterOutput) -> Outcome {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn thruster_control_with_actuator_targets_reaches_the_goal_without_collision() {
     let o = thruster_run(ThrusterOutput::ActuatorTarget).await;
-    assert_thrusters_kept_d0_and_c(&o);
+    assert_kept_d0_and_c(&o);
     let r = &o.report;
     assert_eq!(r.thruster_output, Some(ThrusterOutput::ActuatorTarget));
     // started during boot: the 20 Hz requests were forgotten when the boat's streams started
@@ -307,7 +310,7 @@ async fn thruster_control_with_actuator_targets_reaches_the_goal_without_collisi
 async fn thruster_control_with_rc_override_for_ardupilot_reaches_the_goal() {
     // auto: the boat announces ArduPilot, so the bridge steers with RC_CHANNELS_OVERRIDE
     let o = thruster_run(ThrusterOutput::Auto).await;
-    assert_thrusters_kept_d0_and_c(&o);
+    assert_kept_d0_and_c(&o);
     assert_eq!(o.report.thruster_output, Some(ThrusterOutput::RcOverride));
 }
 
@@ -331,7 +334,7 @@ async fn thruster_control_of_the_fast_motorboat_keeps_d0_and_the_scenario_speed(
     ))
     .await;
     let summary = sitl.stop().await.expect("sitl summary");
-    assert_thrusters_kept_d0_and_c(&o);
+    assert_kept_d0_and_c(&o);
     assert_eq!(summary.collision, None);
 }
 

@@ -14,6 +14,7 @@ use rescue_core::vessel::VesselParams;
 use rescue_core::Vec3;
 use tokio::sync::watch;
 
+use crate::gcs::corner::{speed_plan, with_speeds, WpNav};
 use crate::gcs::moving::{MovingSession, PictureConfig};
 use crate::gcs::plan::{mission_plan, plan_waypoints, MarginReport, PlannedPath};
 use crate::gcs::run::{drive, DriverOptions, Outcome};
@@ -225,7 +226,31 @@ pub fn prepare_scenario(
             length_m: p.plan.metrics.length,
             min_segment_clearance_m: p.min_segment_clearance,
         };
-        Ok((mission_plan(datum, &p.waypoints), Some(info)))
+        // ArduPilot's S-curves cut the corners: the legs' speeds keep its target path as clear
+        // as the legs, at most the scenario's speed C (gcs::corner)
+        let start = p
+            .path
+            .first()
+            .copied()
+            .unwrap_or(Vec3::new(at[0], at[1], 0.0));
+        let mut pts = vec![[start.x, start.y]];
+        pts.extend(p.waypoints.iter().map(|w| [w.x, w.y]));
+        let z = start.z;
+        let speeds = speed_plan(
+            &WpNav::ardupilot_default(),
+            &pts,
+            s.planner.speed,
+            p.margin.need_m,
+            z,
+            &|q: &Vec3| p.field.clearance(q),
+        );
+        Ok((
+            with_speeds(
+                mission_plan(datum, &[&[start][..], &p.waypoints].concat()),
+                &speeds,
+            ),
+            Some(info),
+        ))
     }));
     let track = match args.control {
         Control::Thrusters if moving => Some(TrackController::new(

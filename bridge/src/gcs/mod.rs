@@ -21,6 +21,7 @@
 //! - [`harness`]: the simulated boat in-process on loopback (demo, tests, benches).
 pub mod command;
 pub mod component;
+pub mod corner;
 pub mod harness;
 pub mod mission;
 pub mod moving;

@@ -117,6 +117,20 @@ impl Follower {
         }
     }
 
+    /// The same polyline at another cruise speed (a `DO_CHANGE_SPEED` on the way), from where
+    /// this one is along it.
+    pub fn with_speed(&self, p: &VesselParams, g: &GuidanceGains, speed: f64) -> Self {
+        let sched = SpeedSchedule::new(p, speed, g.speed_gain, &g.schedule);
+        let pts = self.track.points.clone();
+        let n = pts.len();
+        Self {
+            track: TrackedPath::new(pts, vec![f64::INFINITY; n], true, &sched, g),
+            segment: self.segment,
+            sched,
+            stop_speed: self.stop_speed,
+        }
+    }
+
     /// The polyline followed (merged points), m.
     pub fn points(&self) -> &[[f64; 2]] {
         &self.track.points

@@ -192,6 +192,42 @@ enum Following {
     Leg([f64; 2], [f64; 2]),
 }
 
+/// The polyline `points` (legs flown at `speeds`) with each inner corner replaced by the
+/// target path ArduPilot's waypoint navigation blends round it ([`crate::gcs::corner::blend`],
+/// `WP_RADIUS` and the speeds from the mission, its default accelerations); a blend that would
+/// overlap the one before on a short leg is left out (the corner kept).
+fn blended(cfg: &VehicleConfig, points: &[[f64; 2]], speeds: &[f64]) -> Vec<[f64; 2]> {
+    use crate::gcs::corner::{blend, WpNav};
+    let nav = WpNav {
+        wp_radius: cfg.wp_radius,
+        ..WpNav::ardupilot_default()
+    };
+    let mut out = vec![points[0]];
+    let mut used = 0.0; // length of the leg into this corner taken by the blend before
+    for k in 1..points.len() {
+        let (a, b) = (points[k - 1], points[k]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let Some(&c) = points.get(k + 1) else {
+            out.push(b);
+            break;
+        };
+        let v_in = speeds.get(k - 1).copied().unwrap_or(cfg.wp_speed);
+        let v_out = speeds.get(k).copied().unwrap_or(v_in);
+        let curve = blend(&nav, a, b, c, v_in, v_out);
+        let reach =
+            |p: Option<&[f64; 2]>, q: [f64; 2]| p.map_or(0.0, |p| (p[0] - q[0]).hypot(p[1] - q[1]));
+        let before = reach(curve.first(), b);
+        if curve.is_empty() || before + used > len {
+            out.push(b);
+            used = 0.0;
+        } else {
+            used = reach(curve.last(), b);
+            out.extend(curve);
+        }
+    }
+    out
+}
+
 /// Whether `command` is a navigation item the autopilot drives to.
 fn has_position_nav(command: MavCmd) -> bool {
     matches!(
@@ -232,6 +268,9 @@ struct AutoState {
     complete: bool,
     /// Any item started since the upload.
     started: bool,
+    /// AUTO has just (re)started and no navigation item runs yet: a boat loiters then, and a
+    /// `DO_CHANGE_SPEED` sets the loiter's speed, not the mission's (ArduPilot Rover).
+    loitering: bool,
 }
 
 /// The simulated boat.
@@ -367,6 +406,7 @@ impl Vehicle {
                 hold_until: None,
                 complete: false,
                 started: false,
+                loitering: false,
             },
             telemetry,
             params: ParamTable::rover_boat(
@@ -702,6 +742,7 @@ impl Vehicle {
                     hold_until: None,
                     complete: false,
                     started: false,
+                    loitering: false,
                 };
                 self.say(
                     MavSeverity::MAV_SEVERITY_INFO,
@@ -816,7 +857,9 @@ impl Vehicle {
         self.auto.hold_until = None;
         self.auto.started = true;
         self.auto.leg_start = [self.state.eta[0], self.state.eta[1]];
+        self.auto.loitering = true;
         self.skip_non_nav();
+        self.auto.loitering = false;
     }
 
     /// Advances over items that are not navigation targets (DO_* commands are applied here).
@@ -840,7 +883,19 @@ impl Vehicle {
                 | MavCmd::MAV_CMD_NAV_LOITER_UNLIM
                 | MavCmd::MAV_CMD_NAV_LOITER_TIME => return,
                 MavCmd::MAV_CMD_DO_CHANGE_SPEED if item.param2 > 0.0 && item.param2.is_finite() => {
-                    self.cfg.wp_speed = f64::from(item.param2).min(5.0);
+                    let v = f64::from(item.param2).min(5.0);
+                    self.say(MavSeverity::MAV_SEVERITY_INFO, format!("speed: {v:.1} m/s"));
+                    if self.auto.loitering {
+                        self.auto.current += 1;
+                        continue;
+                    }
+                    self.cfg.wp_speed = v;
+                    // as ArduPilot: the leg under way takes the new speed at once
+                    if let Some((Following::Mission, f)) = &self.follower {
+                        let f =
+                            f.with_speed(&self.cfg.params, &self.cfg.guidance, self.cfg.wp_speed);
+                        self.follower = Some((Following::Mission, f));
+                    }
                 }
                 _ => {}
             }
@@ -1173,6 +1228,7 @@ impl Vehicle {
             hold_until: None,
             complete: false,
             started: false,
+            loitering: false,
         };
     }
 
@@ -1403,22 +1459,34 @@ impl Vehicle {
     fn follow_mission(&mut self, target: [f64; 2]) -> Levels {
         if !matches!(self.follower, Some((Following::Mission, _))) {
             let mut points = vec![self.auto.leg_start, target];
+            let mut speeds = vec![self.cfg.wp_speed];
             let items = self.mission.items();
             let current = items.get(self.auto.current as usize);
             let stops = |it: &MISSION_ITEM_INT_DATA| {
                 it.command != MavCmd::MAV_CMD_NAV_WAYPOINT || it.param1 > 0.0
             };
             if current.is_some_and(|it| !stops(it)) {
+                let mut speed = self.cfg.wp_speed;
                 for it in items.iter().skip(self.auto.current as usize + 1) {
+                    if it.command == MavCmd::MAV_CMD_DO_CHANGE_SPEED
+                        && it.param2 > 0.0
+                        && it.param2.is_finite()
+                    {
+                        speed = f64::from(it.param2).min(5.0);
+                    }
                     if !has_position_nav(it.command) {
                         continue; // DO_* items in between
                     }
                     points.push(self.item_target(it, target));
+                    speeds.push(speed);
                     if stops(it) {
                         break;
                     }
                 }
             }
+            // ArduPilot's S-curves blend the legs at every waypoint it does not stop at: the
+            // boat's target leaves each corner inside (gcs::corner::blend)
+            let points = blended(&self.cfg, &points, &speeds);
             let f = plant::Follower::new(
                 &self.cfg.params,
                 &self.cfg.guidance,
