@@ -497,6 +497,9 @@ pub struct Replanner {
     cursor: usize,
     /// Per vessel: the starboard alteration is on.
     latched: Vec<bool>,
+    /// The stable id of each vessel of the last keyed re-plan ([`Replanner::replan_keyed`]).
+    #[serde(default)]
+    keys: Vec<u64>,
     /// Backbone re-plans so far.
     pub backbones: u64,
 }
@@ -513,6 +516,7 @@ impl Replanner {
             normals: Vec::new(),
             cursor: 0,
             latched: Vec::new(),
+            keys: Vec::new(),
             backbones: 0,
         }
     }
@@ -533,6 +537,56 @@ impl Replanner {
     pub fn tracked(&mut self, index: usize) {
         let n = self.backbone.as_ref().map_or(0, |b| b.points.len());
         self.cursor = self.cursor.max(index.min(n.saturating_sub(1)));
+    }
+
+    /// [`Replanner::replan`] with a stable id per vessel (`keys[k]` for `vessels[k]`, e.g. an
+    /// MMSI): the per-vessel state (the COLREG latch, the avoidance side, the warm foot point)
+    /// follows each vessel by its id when vessels appear, disappear or change order between
+    /// re-plans; a vessel not seen before starts fresh. Without ids (or with as many ids as
+    /// vessels not given) the state goes by index, as in [`Replanner::replan`].
+    pub fn replan_keyed(
+        &mut self,
+        boat: Vec2,
+        boat_vel: Vec2,
+        aim: Vec2,
+        vessels: &[Vessel],
+        keys: &[u64],
+    ) -> Replan {
+        if keys.len() == vessels.len() {
+            self.rekey(keys);
+        }
+        self.replan(boat, boat_vel, aim, vessels)
+    }
+
+    /// Re-orders the per-vessel state from the last keys to `keys`.
+    fn rekey(&mut self, keys: &[u64]) {
+        if self.keys == keys {
+            return;
+        }
+        let old = std::mem::take(&mut self.keys);
+        let from: Vec<Option<usize>> = keys
+            .iter()
+            .map(|k| old.iter().position(|o| o == k))
+            .collect();
+        let pick = |i: Option<usize>, n: usize| i.filter(|&i| i < n);
+        let (latched, sides, warm) = (
+            std::mem::take(&mut self.latched),
+            std::mem::take(&mut self.memo.sides),
+            std::mem::take(&mut self.memo.warm),
+        );
+        self.latched = from
+            .iter()
+            .map(|&i| pick(i, latched.len()).is_some_and(|i| latched[i]))
+            .collect();
+        self.memo.sides = from
+            .iter()
+            .map(|&i| pick(i, sides.len()).map_or(0, |i| sides[i]))
+            .collect();
+        self.memo.warm = from
+            .iter()
+            .map(|&i| pick(i, warm.len()).and_then(|i| warm[i]))
+            .collect();
+        self.keys = keys.to_vec();
     }
 
     /// Plans from `boat` (moving at `boat_vel` over ground) towards `aim` among `vessels` (as of
@@ -1182,5 +1236,35 @@ mod tests {
                 assert!(d >= 0.5 - 1e-6, "plan {k} vessel {i}: {d}");
             }
         }
+    }
+
+    #[test]
+    fn keyed_state_follows_each_vessel_when_another_drops_out() {
+        // A far vessel first, then a ferry met head-on (its starboard alteration latches).
+        let far = vessel([-60.0, 80.0], 2.0, [0.0, 0.5]);
+        let ferry = vessel([30.0, 0.3], 2.0, [-1.0, 0.0]);
+        let mut rp = Replanner::new(open_field([40.0, 0.0]));
+        let both = [far.clone(), ferry.clone()];
+        rp.replan_keyed([0.0, 0.0], [1.0, 0.0], [40.0, 0.0], &both, &[7, 9]);
+        assert_eq!(rp.latched, vec![false, true]);
+        let (side, warm) = (rp.memo.sides[1], rp.memo.warm[1]);
+        // The far vessel's track is dropped: the ferry is index 0 now, its state goes with it.
+        rp.rekey(&[9]);
+        assert_eq!(rp.latched, vec![true]);
+        assert_eq!((rp.memo.sides[0], rp.memo.warm[0]), (side, warm));
+        // A new vessel heard before it: fresh state for the new one, the ferry's kept.
+        rp.rekey(&[5, 9]);
+        assert_eq!(rp.latched, vec![false, true]);
+        assert_eq!((rp.memo.sides[0], rp.memo.warm[0]), (0, None));
+        assert_eq!(rp.memo.sides[1], side);
+        // By index (no keys) the ferry would have taken the far vessel's state.
+        let mut by_index = Replanner::new(open_field([40.0, 0.0]));
+        by_index.replan([0.0, 0.0], [1.0, 0.0], [40.0, 0.0], &both);
+        by_index.latched.truncate(1);
+        assert_eq!(by_index.latched, vec![false]);
+        // Keyed re-plans go on as before with the ferry alone.
+        let plan = rp.replan_keyed([0.0, 0.0], [1.0, 0.0], [40.0, 0.0], &[ferry], &[9]);
+        assert_eq!(plan.encounters[0], Encounter::HeadOn);
+        assert_eq!(rp.latched, vec![true]);
     }
 }

@@ -9,8 +9,7 @@
 //! lower bound over each 0.01 s physics step, both moving) nor of an obstacle, no collision.
 //! Both controls: thruster control (the moving pilot's path flown by `gcs::track`) and mission
 //! control (GUIDED, SET_POSITION_TARGET_GLOBAL_INT at ≥ 2 Hz of vehicle time, no mission):
-//! head-on, crossing from starboard and the harbour mouth in both, overtaking in mission control
-//! (in thruster control it would take over a minute of wall time: not run here).
+//! head-on, crossing from starboard, overtaking and the harbour mouth, each in both.
 
 use std::path::PathBuf;
 
@@ -153,4 +152,9 @@ async fn crossing_from_starboard_in_thruster_control() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn overtaking_in_mission_control() {
     fly("moving-overtaking.toml", Control::Mission).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn overtaking_in_thruster_control() {
+    fly("moving-overtaking.toml", Control::Thrusters).await;
 }

@@ -147,7 +147,8 @@ pub fn position_uncertainty(age_s: f64, sog: f64) -> f64 {
 #[derive(Clone, Debug, Default)]
 pub struct TrafficPicture {
     cfg: PictureConfig,
-    /// In first-seen order (the re-planner keeps per-vessel state by index).
+    /// In first-seen order (the re-planner keeps its per-vessel state by MMSI:
+    /// [`TrafficPicture::vessel_keys`]).
     tracks: Vec<Track>,
     operator_target: Option<Vec2>,
     /// Reports read.
@@ -254,6 +255,17 @@ impl TrafficPicture {
                 let r = t.radius_m + self.cfg.margin_m + position_uncertainty(now_s - t.at_s, sog);
                 round_vessel(t.position_at(now_s), t.velocity, r)
             })
+            .collect()
+    }
+
+    /// The MMSI of each of [`TrafficPicture::vessels`], in the same order (the re-planner's
+    /// per-vessel state follows them: a dropped track does not hand its COLREG latch or side
+    /// to the next one).
+    pub fn vessel_keys(&self) -> Vec<u64> {
+        self.tracks
+            .iter()
+            .filter(|t| !t.sart)
+            .map(|t| u64::from(t.mmsi))
             .collect()
     }
 
@@ -416,7 +428,8 @@ impl MovingPilot {
             }
             None => self.goal,
         };
-        let plan = self.replanner.replan(boat, vel, aim, &vessels);
+        let keys = picture.vessel_keys();
+        let plan = self.replanner.replan_keyed(boat, vel, aim, &vessels, &keys);
         self.replans += 1;
         self.blocked += u64::from(plan.blocked);
         if let Some(from) = plan.backbone_from {
@@ -709,11 +722,15 @@ mod tests {
         let mut p = TrafficPicture::new(PictureConfig::default());
         heard(&mut h, &mut p, std::iter::once(0.0));
         assert_eq!(p.tracks().len(), 3);
+        // the re-planner's per-vessel state goes by MMSI, the SART is no vessel
+        let mmsi = |k| u64::from(crate::sitl::harbour::vessel_mmsi(k));
+        assert_eq!(p.vessel_keys(), vec![mmsi(0), mmsi(1)]);
         // vessels every 10 s: stale after 35 s; the SART after 210 s
         assert!(p.prune(35.0).is_empty());
         let gone = p.prune(35.1);
         assert_eq!(gone.len(), 2);
         assert_eq!(p.vessels(36.0).len(), 0);
+        assert!(p.vessel_keys().is_empty());
         assert!(p.person(36.0).is_some());
         assert_eq!(p.prune(211.0).len(), 1);
         assert!(p.person(211.0).is_none());
