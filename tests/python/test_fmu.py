@@ -19,31 +19,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-ROOT = Path(__file__).resolve().parents[2]
-FMU = Path(os.environ.get("RESCUE_FMU", ROOT / "target" / "fmu" / "RescueBoat.fmu"))
+from conftest import FMU, ROOT
+
 RESCUE = Path(os.environ.get("RESCUE_BIN", ROOT / "target" / "release" / "rescue"))
 SCENARIO = ROOT / "scenarios" / "paper-table2.toml"
 H = 0.1  # communication step: the output interval, and `rescue simulate --dt`
-
-
-@pytest.fixture(scope="module")
-def md():
-    assert FMU.is_file(), f"{FMU} missing: run cargo run --release -p rescue-fmu --bin package-fmu"
-    return read_model_description(str(FMU))
-
-
-@pytest.fixture(scope="module")
-def unzipped(tmp_path_factory):
-    return extract(str(FMU), unzipdir=str(tmp_path_factory.mktemp("fmu")))
-
-
-@pytest.fixture(scope="module")
-def vrs(md):
-    return {v.name: v.valueReference for v in md.modelVariables}
 
 
 def slave(md, unzipped, name):

@@ -13,35 +13,17 @@ The FMU is at $RESCUE_FMU (default target/fmu/RescueBoat.fmu, made by
 """
 
 import math
-import os
 import tomllib
-from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
+from fmpy import simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 
-ROOT = Path(__file__).resolve().parents[2]
-FMU = Path(os.environ.get("RESCUE_FMU", ROOT / "target" / "fmu" / "RescueBoat.fmu"))
+from conftest import FMU, ROOT
+
 K = 8  # moving obstacles the FMU takes
 TICKS = 50  # communication points are whole 1/50 s (the FMU's dt = 0.02 s)
 FIELDS = ["x", "y", "vx", "vy", "radius", "active"]
-
-
-@pytest.fixture(scope="module")
-def md():
-    assert FMU.is_file(), f"{FMU} missing: run cargo run --release -p rescue-fmu --bin package-fmu"
-    return read_model_description(str(FMU))
-
-
-@pytest.fixture(scope="module")
-def unzipped(tmp_path_factory):
-    return extract(str(FMU), unzipdir=str(tmp_path_factory.mktemp("fmu")))
-
-
-@pytest.fixture(scope="module")
-def vrs(md):
-    return {v.name: v.valueReference for v in md.modelVariables}
 
 
 class Vessel:
