@@ -1,25 +1,13 @@
 //! `rescue plan` as a user runs it: exit codes, outputs, nothing written on bad input.
 
 mod common;
-use common::{rescue, scenario};
+use common::{rescue, run_ok, scenario};
 
 #[test]
 fn paper_scene_is_reached_and_files_are_written() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("plan");
-    let o = rescue()
-        .arg("plan")
-        .arg(scenario("paper-table2.toml"))
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    run_ok("plan", "paper-table2.toml", &out);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("path.json")).unwrap()).unwrap();
     assert_eq!(json["reached"], true);

@@ -1,14 +1,8 @@
 //! `rescue simulate` as a user runs it: the paper's scene with the Otter from all four starts,
 //! the files, the exit codes.
 
-use std::path::Path;
-
 mod common;
-use common::{rescue, scenario};
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
-}
+use common::{rescue, run_ok, scenario, summary};
 
 #[test]
 fn paper_scene_reached_from_all_four_starts_without_touching() {
@@ -21,20 +15,7 @@ fn paper_scene_reached_from_all_four_starts_without_touching() {
         "paper-start-36-m2.toml",
     ] {
         let out = tmp.path().join(name);
-        let o = rescue()
-            .arg("simulate")
-            .arg(scenario(name))
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{name}: {}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        run_ok("simulate", name, &out);
         let s = summary(&out);
         assert_eq!(s["reached"], true, "{name}");
         assert_eq!(s["collided"], false, "{name}");

@@ -1,14 +1,8 @@
 //! `rescue simulate` on the moving-harbour scenarios: the boat reaches the person or the goal
 //! without contact, and the files carry the person's and the traffic's motion.
 
-use std::path::Path;
-
 mod common;
-use common::{rescue, scenario};
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
-}
+use common::{rescue, run_ok, scenario, summary};
 
 #[test]
 fn moving_scenarios_are_flown_and_written() {
@@ -20,20 +14,7 @@ fn moving_scenarios_are_flown_and_written() {
         ("moving-harbour-mouth.toml", 2, true),
     ] {
         let out = tmp.path().join(name);
-        let o = rescue()
-            .arg("simulate")
-            .arg(scenario(name))
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{name}: {}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        run_ok("simulate", name, &out);
         let s = summary(&out);
         assert_eq!(s["reached"], true, "{name}");
         assert_eq!(s["vessel_contact"], false, "{name}");

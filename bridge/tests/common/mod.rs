@@ -15,3 +15,27 @@ pub fn scenario(name: &str) -> PathBuf {
         .join("../scenarios")
         .join(name)
 }
+
+/// Runs `rescue <command> scenarios/<name> --out <out>` and asserts exit 0, printing the
+/// command's output otherwise.
+pub fn run_ok(command: &str, name: &str, out: &Path) {
+    let o = rescue()
+        .arg(command)
+        .arg(scenario(name))
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "rescue {command} {name}: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The `summary.json` that `rescue simulate` wrote into `out`.
+pub fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
