@@ -2,7 +2,7 @@
 //! without contact, and the files carry the person's and the traffic's motion.
 
 mod common;
-use common::{rescue, run_ok, scenario, summary};
+use common::{run_ok, summary};
 
 #[test]
 fn moving_scenarios_are_flown_and_written() {

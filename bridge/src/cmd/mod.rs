@@ -11,6 +11,25 @@ pub mod sitl;
 /// Exit status for bad input (message on stderr, nothing written).
 pub const EXIT_BAD_INPUT: u8 = 2;
 
+/// The end of a command that wrote `files` into `dir`: says so on `out`, and exits 0 when the
+/// run did what it was asked (`done`: the plan or the boat reached the goal untouched), 1 when
+/// it did not (the files are written either way).
+fn wrote(
+    out: &mut impl std::io::Write,
+    dir: &std::path::Path,
+    files: &str,
+    done: bool,
+) -> ExitCode {
+    let _ = writeln!(out, "wrote {}/{files}", dir.display());
+    if done {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+use std::process::ExitCode;
+
 use crate::link::signing::SigningKey;
 
 /// The MAVLink 2 signing options shared by `rescue sitl` and `rescue bridge`.

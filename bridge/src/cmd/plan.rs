@@ -332,16 +332,12 @@ pub fn run(args: Args) -> ExitCode {
                     st.at.x, st.at.y, st.at.z, st.reason
                 );
             }
-            let _ = writeln!(
-                stdout,
-                "wrote {}/path.json, path.csv, path.svg",
-                dir.display()
-            );
-            if p.reached {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
+            super::wrote(
+                &mut stdout,
+                &dir,
+                "path.json, path.csv, path.svg",
+                p.reached,
+            )
         }
         Err(e) => {
             eprintln!("rescue plan: {e}");

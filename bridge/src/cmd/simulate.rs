@@ -657,15 +657,12 @@ pub fn run(args: Args) -> ExitCode {
                     s.min_clearance
                 );
             }
-            println!(
-                "wrote {}/trajectory.csv, thrust.csv, switching-law.json, switching-law.txt, summary.json, trajectory.svg, thrust-fit.svg",
-                dir.display()
-            );
-            if s.reached && !s.collided {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
+            super::wrote(
+                &mut std::io::stdout(),
+                &dir,
+                "trajectory.csv, thrust.csv, switching-law.json, switching-law.txt, summary.json, trajectory.svg, thrust-fit.svg",
+                s.reached && !s.collided,
+            )
         }
         Err(e) => {
             eprintln!("rescue simulate: {e}");

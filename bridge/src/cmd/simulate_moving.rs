@@ -160,15 +160,12 @@ pub fn run(args: &Args, mut cfg: SimConfig) -> ExitCode {
             } else if s.collided {
                 println!("the boat touched an obstacle and rests there: not reached");
             }
-            println!(
-                "wrote {}/trajectory.csv, thrust.csv, summary.json, trajectory.svg, trajectory.html",
-                dir.display()
-            );
-            if s.arrived && !s.collided && !s.vessel_contact {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
+            super::wrote(
+                &mut std::io::stdout(),
+                &dir,
+                "trajectory.csv, thrust.csv, summary.json, trajectory.svg, trajectory.html",
+                s.arrived && !s.collided && !s.vessel_contact,
+            )
         }
         Err(e) => {
             eprintln!("rescue simulate: {e}");
