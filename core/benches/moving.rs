@@ -8,7 +8,7 @@
 //! `target/criterion/<name>/new/estimates.json`, key `median`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use rescue_core::moving::{round_vessel, snapshot, MovingConfig, MovingField, Replanner};
+use rescue_core::moving::{snapshot, MovingConfig, MovingField, Replanner};
 use rescue_core::moving_run::{MovingRun, MovingRunConfig};
 use rescue_core::scenario::Scenario;
 use rescue_core::traffic::TrafficSpec;
@@ -26,11 +26,11 @@ fn paper_with_traffic() -> (MovingField, Vec<Traffic>) {
         MovingConfig::default(),
     )
     .unwrap();
-    let ships = vec![
-        round_vessel([14.0, 24.0], [0.0, -0.6], 1.5),
-        round_vessel([38.0, 24.0], [-0.5, 0.0], 1.5),
-        round_vessel([26.0, 44.0], [0.0, -0.5], 1.5),
-    ];
+    let ships = TrafficSpec::paper_crossing()
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v.build(i).unwrap())
+        .collect();
     (field, ships)
 }
 
@@ -79,22 +79,7 @@ fn replan(c: &mut Criterion) {
 /// slots and one slot is timed from there.
 fn slot(c: &mut Criterion) {
     let mut sc = Scenario::from_toml_str(PAPER, "scenarios/paper-table2.toml").unwrap();
-    sc.traffic = [
-        ([14.0, 24.0], [0.0, -0.6]),
-        ([38.0, 24.0], [-0.5, 0.0]),
-        ([26.0, 44.0], [0.0, -0.5]),
-    ]
-    .iter()
-    .map(|&(p, v)| TrafficSpec {
-        shape: "vessel".into(),
-        center: [p[0], p[1], 0.0],
-        axes: [1.5, 1.5, 1.0],
-        exponents: [1.0, 1.0, 1.0],
-        velocity: Some(v),
-        waypoints: None,
-        speed: None,
-    })
-    .collect();
+    sc.traffic = TrafficSpec::paper_crossing();
     let cfg = MovingRunConfig::new(sc, VesselParams::otter()).unwrap();
     let start = MovingRun::new(cfg).unwrap();
     let mut run = start.clone();

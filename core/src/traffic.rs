@@ -139,6 +139,34 @@ fn default_label() -> String {
 }
 
 impl TrafficSpec {
+    /// A round vessel: a sphere of `radius` m centred at `center` (m, NED) at `t = 0`,
+    /// moving at `velocity` (m/s over ground).
+    pub fn round(center: Vec2, velocity: Vec2, radius: f64) -> Self {
+        TrafficSpec {
+            shape: default_label(),
+            center: [center[0], center[1], 0.0],
+            axes: [radius, radius, radius],
+            exponents: [1.0, 1.0, 1.0],
+            velocity: Some(velocity),
+            waypoints: None,
+            speed: None,
+        }
+    }
+
+    /// The traffic that crosses the paper's scene in the moving-harbour benchmarks and tests:
+    /// three round vessels of 1.5 m, from (14, 24) south at 0.6 m/s, from (38, 24) west at
+    /// 0.5 m/s and from (26, 44) south at 0.5 m/s, across the boat's way to (40, 40).
+    pub fn paper_crossing() -> Vec<Self> {
+        [
+            ([14.0, 24.0], [0.0, -0.6]),
+            ([38.0, 24.0], [-0.5, 0.0]),
+            ([26.0, 44.0], [0.0, -0.5]),
+        ]
+        .into_iter()
+        .map(|(p, v)| TrafficSpec::round(p, v, 1.5))
+        .collect()
+    }
+
     /// The hull at `t = 0` as an obstacle entry.
     pub fn hull(&self) -> ObstacleSpec {
         ObstacleSpec {

@@ -231,22 +231,7 @@ fn paper_scene_with_three_crossing_vessels() {
     let mut sc =
         Scenario::from_toml_str(include_str!("../../scenarios/paper-table2.toml"), "paper")
             .unwrap();
-    sc.traffic = [
-        ([14.0, 24.0], [0.0, -0.6]),
-        ([38.0, 24.0], [-0.5, 0.0]),
-        ([26.0, 44.0], [0.0, -0.5]),
-    ]
-    .iter()
-    .map(|&(p, v)| rescue_core::traffic::TrafficSpec {
-        shape: "vessel".into(),
-        center: [p[0], p[1], 0.0],
-        axes: [1.5, 1.5, 1.0],
-        exponents: [1.0, 1.0, 1.0],
-        velocity: Some(v),
-        waypoints: None,
-        speed: None,
-    })
-    .collect();
+    sc.traffic = rescue_core::traffic::TrafficSpec::paper_crossing();
     let d0 = sc.planner.d0;
     let s = fly(sc, Aim::Intercept, false);
     eprintln!(
