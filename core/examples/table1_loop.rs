@@ -8,6 +8,8 @@
 //! `NOMETRICS` skips the clearance metrics (for profiling the planner alone). `ASTAR=1` also
 //! times A* on the 1 m and 0.25 m grids (rasterise and search, the median of as many repeats) and
 //! prints the mean E = f1/f2 + g1/g2 (eq 55) over the seeds, as `rescue reproduce` computes it.
+//! Instruction counts of the timed call alone, robust to the machine's load:
+//! `valgrind --tool=callgrind --toggle-collect='*plan_once*' ./target/release/examples/table1_loop 300 10 1`.
 use rescue_core::baselines::{astar_plan, CellSceneSpec, GridParams, Heuristic};
 use rescue_core::flow::{FieldOptions, FlowField};
 use rescue_core::metrics::path_metrics;
@@ -46,16 +48,9 @@ fn main() {
             let (ms, out) = median_ms(reps, || {
                 let o = obs.clone();
                 let cfg = &cfg;
-                move || {
-                    let f = FlowField::new(o, goal, cfg)
-                        .unwrap()
-                        .with_options(FieldOptions {
-                            cull_radius: Some(env("CULL", 1.0)),
-                            ..FieldOptions::default()
-                        });
-                    integrate(&f, Vec3::zeros())
-                }
+                move || plan_once(o, goal, cfg)
             });
+            let out = out.1;
             let m = if std::env::var("NOMETRICS").is_ok() {
                 path_metrics(&out.0, &[])
             } else {
@@ -126,6 +121,29 @@ fn main() {
     }
 }
 
+/// What one plan returns: the points, reached, the stall, the guide calls.
+type Planned = (Vec<Vec3>, bool, Option<rescue_core::planner::Stall>, usize);
+
+/// The timed call, as `rescue reproduce` times ours: build the field and its index, integrate;
+/// the field is returned (dropped after the timing, as the obstacle list is cloned before it).
+/// Not inlined, so that `valgrind --tool=callgrind --toggle-collect='*plan_once*'` counts
+/// exactly the timed instructions.
+#[inline(never)]
+fn plan_once(
+    obstacles: Vec<rescue_core::obstacle::Superquadric>,
+    goal: Vec3,
+    cfg: &PlannerConfig,
+) -> (FlowField, Planned) {
+    let f = FlowField::new(obstacles, goal, cfg)
+        .unwrap()
+        .with_options(FieldOptions {
+            cull_radius: Some(env("CULL", 1.0)),
+            ..FieldOptions::default()
+        });
+    let out = integrate(&f, Vec3::zeros());
+    (f, out)
+}
+
 /// The median wall time of `reps` calls (each prepared by `setup`, untimed), ms, and the last
 /// call's output.
 fn median_ms<F: FnOnce() -> T, T>(reps: usize, mut setup: impl FnMut() -> F) -> (f64, T) {
@@ -136,7 +154,7 @@ fn median_ms<F: FnOnce() -> T, T>(reps: usize, mut setup: impl FnMut() -> F) -> 
         let t = std::time::Instant::now();
         let o = call();
         times.push(t.elapsed().as_secs_f64() * 1e3);
-        out = Some(o);
+        drop(out.replace(o)); // the previous output dropped outside the timed region
     }
     times.sort_by(f64::total_cmp);
     (times[times.len() / 2], out.expect("at least one call"))

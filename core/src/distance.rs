@@ -678,7 +678,9 @@ fn polynomial_foot(a: f64, b: f64, mx: f64, my: f64, p: [f64; 2]) -> Option<(f64
         let (ns, nt) = ((s + ds).clamp(0.0, 1.0), (t + dt).clamp(0.0, 1.0));
         let moved = (ns - s).abs() + (nt - t).abs();
         (s, t) = (ns, nt);
-        if moved < 1e-13 {
+        // Newton converges quadratically here: a move under 1e-8 leaves an error near 1e-16
+        // (the checks below hold the answer to the outline and the normal either way).
+        if moved < 1e-8 {
             let (sp, tp) = (ipow(s, nx - 2), ipow(t, ny - 2));
             let g = sp * s * s + tp * t * t - 1.0;
             let (nxv, nyv) = (mx * sp * s / a, my * tp * t / b);

@@ -139,6 +139,9 @@ pub struct FlowSample {
     /// A lower bound on the distance to every obstacle *not* among the contributions with an
     /// exact distance (culled, gated off without one, or out of the water plane), m.
     pub far_bound: f64,
+    /// Every obstacle within this distance of the point was looked at (m): those not among
+    /// the contributions count in `far_bound`.
+    looked: f64,
     /// Scratch: the indices the spatial index returned (kept to reuse its buffer).
     near: Vec<usize>,
 }
@@ -152,6 +155,7 @@ impl Default for FlowSample {
             contributions: Vec::new(),
             clearance_bound: f64::INFINITY,
             far_bound: f64::INFINITY,
+            looked: f64::INFINITY,
             near: Vec::new(),
         }
     }
@@ -192,14 +196,15 @@ struct ObstacleGrid {
 impl ObstacleGrid {
     /// The index for queries of radius up to `r`: cells of side `r` plus the largest bounding
     /// radius (at least 0.5 m), so that a query spans two or three cells a side.
-    fn build(centers: &[[f64; 2]], radii: &[f64], r: f64) -> Self {
+    fn build(obstacles: &[Superquadric], radii: &[f64], r: f64) -> Self {
         let reach = radii.iter().copied().fold(0.0, f64::max);
         let cell = (r + reach).max(0.5);
-        if centers.is_empty() || cell.is_nan() {
+        if obstacles.is_empty() || cell.is_nan() {
             return Self::default();
         }
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for c in centers {
+        for q in obstacles {
+            let c = [q.center.x, q.center.y];
             for i in 0..2 {
                 lo[i] = lo[i].min(c[i]);
                 hi[i] = hi[i].max(c[i]);
@@ -214,24 +219,28 @@ impl ObstacleGrid {
             ny,
             reach,
             start: vec![0; nx * ny + 1],
-            items: vec![0; centers.len()],
+            items: vec![0; obstacles.len()],
         };
-        // Two passes: count per cell, then fill behind the prefix sums.
-        let cells: Vec<usize> = centers
+        // Two passes: count per cell (in the slot after it) and sum up, so that `start[c]` is
+        // where cell c's items begin; fill, moving each cell's cursor `start[c]` on to its
+        // end (the next cell's beginning); shift the cursors back by one cell.
+        let cells: Vec<u32> = obstacles
             .iter()
-            .map(|c| g.index(c[0], 0) * ny + g.index(c[1], 1))
+            .map(|q| (g.index(q.center.x, 0) * ny + g.index(q.center.y, 1)) as u32)
             .collect();
         for &c in &cells {
-            g.start[c + 1] += 1;
+            g.start[c as usize + 1] += 1;
         }
         for c in 0..nx * ny {
             g.start[c + 1] += g.start[c];
         }
-        let mut fill = g.start.clone();
         for (k, &c) in cells.iter().enumerate() {
-            g.items[fill[c] as usize] = k as u32;
-            fill[c] += 1;
+            let cursor = &mut g.start[c as usize];
+            g.items[*cursor as usize] = k as u32;
+            *cursor += 1;
         }
+        g.start.copy_within(0..nx * ny, 1);
+        g.start[0] = 0;
         g
     }
 
@@ -253,8 +262,11 @@ impl ObstacleGrid {
     }
 
     /// Indices (each once, in cell order) of the obstacles whose bounding circle may meet the
-    /// box `[p - r, p + r]`.
-    fn query(&self, p: &Vec3, r: f64, out: &mut Vec<usize>) {
+    /// box `[p - r, p + r]`; returns the radius (at least `r`) within which every obstacle's
+    /// bounding circle that meets it was returned: the cells read span the box and more, and
+    /// an obstacle not returned has its centre outside them (or the grid holds no centre
+    /// beyond them).
+    fn query(&self, p: &Vec3, r: f64, out: &mut Vec<usize>) -> f64 {
         out.clear();
         let w = r + self.reach;
         let (x0, x1) = (self.index(p.x - w, 0), self.index(p.x + w, 0));
@@ -265,6 +277,29 @@ impl ObstacleGrid {
                 &self.items[self.start[row + y0] as usize..self.start[row + y1 + 1] as usize];
             out.extend(cells.iter().map(|&k| k as usize));
         }
+        // The distance from p to the nearest side of the cells read that has centres beyond
+        // it, less the largest bounding radius.
+        let side = |lo: usize, hi: usize, n: usize, v: f64, o: f64| {
+            let below = if lo == 0 {
+                f64::INFINITY
+            } else {
+                v - (o + lo as f64 * self.cell)
+            };
+            let above = if hi + 1 >= n {
+                f64::INFINITY
+            } else {
+                o + (hi + 1) as f64 * self.cell - v
+            };
+            below.min(above)
+        };
+        let gap = side(x0, x1, self.nx, p.x, self.origin[0]).min(side(
+            y0,
+            y1,
+            self.ny,
+            p.y,
+            self.origin[1],
+        ));
+        (gap - self.reach).max(r)
     }
 }
 
@@ -276,16 +311,16 @@ impl FlowField {
         cfg: &PlannerConfig,
     ) -> Result<Self, Error> {
         cfg.validate()?;
-        let waterlines: Vec<Option<Superellipse>> =
-            obstacles.iter().map(|q| q.cross_section(0.0)).collect();
-        let bounds = obstacles
-            .iter()
-            .zip(&waterlines)
-            .map(|(q, w)| match (cfg.mode, w) {
+        let mut waterlines = Vec::with_capacity(obstacles.len());
+        let mut bounds = Vec::with_capacity(obstacles.len());
+        for q in &obstacles {
+            let w = q.cross_section(0.0);
+            bounds.push(match (cfg.mode, &w) {
                 (Mode::Surface, Some(w)) => w.bounding_radius(),
                 _ => q.bounding_radius(),
-            })
-            .collect();
+            });
+            waterlines.push(w);
+        }
         let mut field = Self {
             obstacles,
             waterlines,
@@ -310,12 +345,7 @@ impl FlowField {
         self.options = options;
         self.grid = match self.options.cull_radius {
             Some(r) if r.is_finite() && r > 0.0 && self.obstacles.len() > 32 => {
-                let centers: Vec<[f64; 2]> = self
-                    .obstacles
-                    .iter()
-                    .map(|q| [q.center.x, q.center.y])
-                    .collect();
-                ObstacleGrid::build(&centers, &self.bounds, r)
+                ObstacleGrid::build(&self.obstacles, &self.bounds, r)
             }
             _ => ObstacleGrid::default(),
         };
@@ -329,7 +359,7 @@ impl FlowField {
             out.clear();
             out.extend(0..self.obstacles.len());
         } else {
-            self.grid.query(p, r, out);
+            let _ = self.grid.query(p, r, out);
         }
     }
 
@@ -435,7 +465,7 @@ impl FlowField {
         };
         let mut contributions = std::mem::take(&mut out.contributions);
         let mut near = std::mem::take(&mut out.near);
-        let (clearance_bound, far_bound) =
+        let (clearance_bound, far_bound, looked) =
             self.contributions_at(&p, &vt, dg, memo, &mut near, &mut contributions);
         normalised_weights(&mut contributions);
         *out = FlowSample {
@@ -445,12 +475,14 @@ impl FlowField {
             contributions,
             clearance_bound,
             far_bound,
+            looked,
             near,
         };
     }
 
     /// Every obstacle's contribution at `p` (those the culling radius leaves out only bound the
-    /// clearance), and the two clearance bounds of [`FlowSample`].
+    /// clearance), the two clearance bounds of [`FlowSample`], and the radius within which
+    /// every obstacle was looked at.
     fn contributions_at(
         &self,
         p: &Vec3,
@@ -459,16 +491,18 @@ impl FlowField {
         memo: &mut FlowMemo,
         near: &mut Vec<usize>,
         contributions: &mut Vec<Contribution>,
-    ) -> (f64, f64) {
+    ) -> (f64, f64, f64) {
         contributions.clear();
         let mut clearance_bound = f64::INFINITY;
         let mut far_bound = f64::INFINITY;
+        let mut looked = f64::INFINITY;
         let indexed = match self.options.cull_radius {
             Some(r) if !self.grid.is_empty() => {
-                // Obstacles not returned are farther than r: r bounds their clearance.
-                self.grid.query(p, r, near);
-                clearance_bound = r;
-                far_bound = r;
+                // Obstacles not returned are farther than the radius the query covered (at
+                // least r): it bounds their clearance.
+                looked = self.grid.query(p, r, near);
+                clearance_bound = looked;
+                far_bound = looked;
                 true
             }
             _ => false,
@@ -499,18 +533,26 @@ impl FlowField {
         } else {
             (0..self.obstacles.len()).for_each(visit);
         }
-        (clearance_bound, far_bound)
+        (clearance_bound, far_bound, looked)
     }
 
     /// A lower bound on the distance from the sample's point to every obstacle without an exact
     /// distance among its contributions, looking `r` (m) round it through the index (each
-    /// obstacle's bounding-circle gap; `r` for those not found), or the sample's own
+    /// obstacle's bounding-circle gap; at least `r` for those not found), or the sample's own
     /// [`FlowSample::far_bound`] where that is larger. The culling radius bounds the sample's
     /// own figure; this one lets a step through open water be as long as its other bounds allow.
+    /// Where the sample itself looked `r` round (or farther) its own figure is the answer.
     pub fn far_bound_within(&self, sample: &FlowSample, r: f64, near: &mut Vec<usize>) -> f64 {
+        if r <= sample.looked {
+            return sample.far_bound;
+        }
         let p = &sample.point;
-        self.obstacles_near(p, r, near);
-        let mut far = r;
+        let mut far = if self.grid.is_empty() {
+            self.obstacles_near(p, r, near);
+            r
+        } else {
+            self.grid.query(p, r, near)
+        };
         for &k in near.iter() {
             let exact = sample
                 .contributions

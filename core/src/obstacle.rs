@@ -231,7 +231,9 @@ impl Superellipse {
         if self.exponents.iter().all(|&e| e <= 1.0) {
             self.axes[0].max(self.axes[1])
         } else {
-            self.axes[0].hypot(self.axes[1])
+            // sqrt(a² + b²) (hypot guards against overflow, which axes in metres never reach,
+            // at ten times the cost).
+            (self.axes[0] * self.axes[0] + self.axes[1] * self.axes[1]).sqrt()
         }
     }
 

@@ -225,7 +225,10 @@ pub fn measure(points: &[Vec3], obstacles: &[rescue_core::obstacle::Superquadric
 }
 
 /// Our planner's whole call, timed like the baselines: build the field, integrate the
-/// streamline from the (projected) start. The path is measured afterwards, untimed.
+/// streamline from the (projected) start. The path is measured afterwards, untimed. The field
+/// owns the obstacle list the call is given (cloned before the timed region, like every
+/// planner's input); it is returned with the path and dropped after the timed region, as every
+/// output is ([`median_time`]).
 pub fn ours(
     obstacles: &[rescue_core::obstacle::Superquadric],
     start: Vec3,
@@ -240,11 +243,12 @@ pub fn ours(
         |obs| {
             FlowField::new(obs, goal, cfg).map(|f| {
                 let f = f.with_options(field.clone());
-                integrate(&f, f.project(start))
+                let out = integrate(&f, f.project(start));
+                (f, out)
             })
         },
     );
-    let (points, reached, _stall, _escapes) = t.value?;
+    let (_field, (points, reached, _stall, _escapes)) = t.value?;
     Ok(Run {
         found: reached,
         time_s: t.median_s,

@@ -84,6 +84,8 @@ pub(crate) struct GuideGrid<'a> {
     lists: Vec<Vec<u32>>,
     /// The obstacles whose grown waterline box meets each bucket, where the field has no index.
     buckets: Option<Buckets>,
+    /// The last local escape's search side, kept for the next one.
+    spare: Option<Side>,
 }
 
 /// Side of a bucket of the guide's own index, m.
@@ -144,15 +146,15 @@ impl Buckets {
         }
     }
 
-    /// The obstacles listed for the bucket holding `(x, y)`, into `out`.
-    fn near(&self, x: f64, y: f64, out: &mut Vec<usize>) {
-        out.clear();
+    /// The obstacles listed for the bucket holding `(x, y)`.
+    fn near(&self, x: f64, y: f64) -> &[u32] {
         let i = ((x - self.origin[0]) / BUCKET).floor();
         let j = ((y - self.origin[1]) / BUCKET).floor();
         if i >= 0.0 && j >= 0.0 && (i as usize) < self.nx && (j as usize) < self.ny {
             let b = i as usize * self.ny + j as usize;
-            let items = &self.items[self.start[b] as usize..self.start[b + 1] as usize];
-            out.extend(items.iter().map(|&k| k as usize));
+            &self.items[self.start[b] as usize..self.start[b + 1] as usize]
+        } else {
+            &[]
         }
     }
 }
@@ -206,6 +208,7 @@ impl<'a> GuideGrid<'a> {
             lists: Vec::new(),
             buckets: (!field.is_indexed())
                 .then(|| Buckets::build(field, origin, [nx as f64 * cell, ny as f64 * cell])),
+            spare: None,
         }
     }
 
@@ -232,9 +235,10 @@ impl<'a> GuideGrid<'a> {
         (n >> self.shift, n & ((1 << self.shift) - 1))
     }
 
-    /// The obstacles that may block some node of node `n`'s 8 × 8 tile (the field's index
-    /// asked once a tile, for the box of the tile's nodes widened by `D0`), into `out`.
-    fn tile_candidates(&mut self, n: usize, out: &mut Vec<usize>) {
+    /// The place in `lists` of the obstacles that may block some node of node `n`'s 8 × 8
+    /// tile (the field's index asked once a tile, for the box of the tile's nodes widened by
+    /// `D0`).
+    fn tile_candidates(&mut self, n: usize) -> usize {
         let (t, _) = self.state.at(n);
         if self.tile_lists.len() <= t {
             self.tile_lists.resize(t + 1, 0);
@@ -248,30 +252,35 @@ impl<'a> GuideGrid<'a> {
                 0.0,
             );
             self.field
-                .obstacles_near(&centre, 3.5 * self.cell + self.d0, out);
-            self.lists.push(out.iter().map(|&k| k as u32).collect());
+                .obstacles_near(&centre, 3.5 * self.cell + self.d0, &mut self.near);
+            self.lists
+                .push(self.near.iter().map(|&k| k as u32).collect());
             self.tile_lists[t] = self.lists.len() as u32;
-        } else {
-            out.clear();
-            out.extend(
-                self.lists[self.tile_lists[t] as usize - 1]
-                    .iter()
-                    .map(|&k| k as usize),
-            );
         }
+        self.tile_lists[t] as usize - 1
     }
 
     /// The obstacle whose grown waterline holds node `n`, if any.
     fn blocker(&mut self, n: usize) -> Option<usize> {
         let [x, y] = self.position(n);
-        let mut near = std::mem::take(&mut self.near);
-        let field = self.field;
-        match &self.buckets {
-            Some(b) => b.near(x, y, &mut near),
-            None => self.tile_candidates(n, &mut near),
+        // The candidates are lent out of their store while the hulls are looked at.
+        if let Some(b) = self.buckets.take() {
+            let found = self.first_blocking(b.near(x, y), x, y);
+            self.buckets = Some(b);
+            return found;
         }
+        let slot = self.tile_candidates(n);
+        let list = std::mem::take(&mut self.lists[slot]);
+        let found = self.first_blocking(&list, x, y);
+        self.lists[slot] = list;
+        found
+    }
+
+    /// The first of `candidates` whose grown waterline holds `(x, y)`.
+    fn first_blocking(&mut self, candidates: &[u32], x: f64, y: f64) -> Option<usize> {
+        let field = self.field;
         let d0 = self.d0;
-        let found = near.iter().copied().find(|&k| {
+        candidates.iter().map(|&k| k as usize).find(|&k| {
             let Some(wl) = field.waterline(k) else {
                 return false;
             };
@@ -289,9 +298,7 @@ impl<'a> GuideGrid<'a> {
                     wl.value(x, y) < 1.0 || shortest_distance_2d(wl, [x, y], None).distance < d0
                 }
             }
-        });
-        self.near = near;
-        found
+        })
     }
 
     /// The hull of obstacle `k`'s waterline (built on first use, or shared with an earlier
@@ -313,17 +320,20 @@ impl<'a> GuideGrid<'a> {
     }
 
     /// Whether node `n` is free (classified on first use).
+    #[inline]
     fn free(&mut self, n: usize) -> bool {
-        let mut state = self.state.get(n);
-        if state == UNKNOWN {
-            state = if self.blocker(n).is_some() {
-                BLOCKED
-            } else {
-                FREE
-            };
-            *self.state.get_mut(n) = state;
+        match self.state.get(n) {
+            UNKNOWN => self.classify(n),
+            state => state == FREE,
         }
-        state == FREE
+    }
+
+    /// Classifies node `n`: whether it is free.
+    #[inline(never)]
+    fn classify(&mut self, n: usize) -> bool {
+        let free = self.blocker(n).is_none();
+        *self.state.get_mut(n) = if free { FREE } else { BLOCKED };
+        free
     }
 
     /// Where a search from `p` starts: the corners of the cell holding `p` when all four are
@@ -381,32 +391,35 @@ impl<'a> GuideGrid<'a> {
     }
 
     /// The neighbours of `n` a move may reach (free, on the grid, no corner cut), with the
-    /// move's length in cells.
-    fn neighbours(&mut self, n: usize, out: &mut Vec<(usize, f64)>) {
-        out.clear();
+    /// move's length in cells, into `out` (returns how many).
+    fn neighbours(&mut self, n: usize, out: &mut [(usize, f64); 8]) -> usize {
         let (i, j) = self.ij(n);
         if i == 0 || j == 0 || i + 1 >= self.nx || j + 1 >= self.ny {
-            return;
+            return 0;
         }
+        // Node (i + di, j + dj) is n + di·row + dj.
+        let row = 1usize << self.shift;
+        let id = |s: usize| (n + (s / 3) * row + s % 3) - row - 1;
         let mut side = [false; 9];
-        for (s, (di, dj)) in SQUARE.iter().enumerate() {
-            side[s] = self.free(self.node((i as i64 + di) as usize, (j as i64 + dj) as usize));
+        for (s, f) in side.iter_mut().enumerate() {
+            *f = s == 4 || self.free(id(s));
         }
-        for (s, (di, dj)) in SQUARE.iter().enumerate() {
-            if !side[s] || (*di == 0 && *dj == 0) {
-                continue;
-            }
-            let m = self.node((i as i64 + di) as usize, (j as i64 + dj) as usize);
-            if *di != 0 && *dj != 0 {
-                // No corner cutting: both nodes beside the diagonal free.
-                if !side[at(*di, 0)] || !side[at(0, *dj)] {
-                    continue;
-                }
-                out.push((m, std::f64::consts::SQRT_2));
-            } else {
-                out.push((m, 1.0));
+        let mut k = 0;
+        // Edge moves first, then the diagonals whose two edge nodes are free (no corner
+        // cutting).
+        for s in [1, 3, 5, 7] {
+            if side[s] {
+                out[k] = (id(s), 1.0);
+                k += 1;
             }
         }
+        for (s, a, b) in [(0, 1, 3), (2, 1, 5), (6, 3, 7), (8, 5, 7)] {
+            if side[s] && side[a] && side[b] {
+                out[k] = (id(s), std::f64::consts::SQRT_2);
+                k += 1;
+            }
+        }
+        k
     }
 
     /// Whether the straight segment `a → b` stays on free nodes (sampled every half cell,
@@ -442,7 +455,7 @@ impl<'a> GuideGrid<'a> {
                 sides[s].push(n, 0.0, h, None);
             }
         }
-        let mut adj = Vec::with_capacity(8);
+        let mut adj = [(0, 0.0); 8];
         loop {
             for s in 0..2 {
                 let Some(n) = sides[s].pop() else {
@@ -452,8 +465,8 @@ impl<'a> GuideGrid<'a> {
                     return Search::Path(self.join(&sides[0], &sides[1], n, to));
                 }
                 let g = f64::from(sides[s].node.get(n).g);
-                self.neighbours(n, &mut adj);
-                for &(m, len) in &adj {
+                let k = self.neighbours(n, &mut adj);
+                for &(m, len) in &adj[..k] {
                     let h = self.heuristic(m, &sides[s].towards);
                     sides[s].push(m, g + len, h, Some(n));
                 }
@@ -472,15 +485,34 @@ impl<'a> GuideGrid<'a> {
         within: f64,
         budget: usize,
     ) -> Option<Vec<Vec3>> {
-        let mut side = Side {
-            weight: LOCAL_WEIGHT,
-            ..Side::new(*to, self.nx, self.shift)
+        // The side of the last escape, cleared (its storage kept: escapes come one after
+        // another on the same grid).
+        let mut side = match self.spare.take() {
+            Some(mut s) => {
+                s.clear(*to);
+                s
+            }
+            None => Side::new(*to, self.nx, self.shift),
         };
+        side.weight = LOCAL_WEIGHT;
+        let path = self.escape_from(&mut side, from, to, within, budget);
+        self.spare = Some(side);
+        path
+    }
+
+    fn escape_from(
+        &mut self,
+        side: &mut Side,
+        from: &Vec3,
+        to: &Vec3,
+        within: f64,
+        budget: usize,
+    ) -> Option<Vec<Vec3>> {
         for n in self.seeds(from, true) {
             let h = self.heuristic(n, to);
             side.push(n, 0.0, h, None);
         }
-        let mut adj = Vec::with_capacity(8);
+        let mut adj = [(0, 0.0); 8];
         let near = (within / self.cell).powi(2);
         for _ in 0..budget {
             let n = side.pop()?;
@@ -503,8 +535,8 @@ impl<'a> GuideGrid<'a> {
                 );
             }
             let g = f64::from(side.node.get(n).g);
-            self.neighbours(n, &mut adj);
-            for &(m, len) in &adj {
+            let k = self.neighbours(n, &mut adj);
+            for &(m, len) in &adj[..k] {
                 let h = self.heuristic(m, to);
                 side.push(m, g + len, h, Some(n));
             }
@@ -583,10 +615,6 @@ const SQUARE: [(i64, i64); 9] = [
     (1, 1),
 ];
 
-fn at(di: i64, dj: i64) -> usize {
-    ((di + 1) * 3 + dj + 1) as usize
-}
-
 /// A heap entry: the key `f` (as the bits of a non-negative `f32`, which order as integers) in
 /// the high half, the node in the low half; `Reverse` makes the max-heap a min-heap.
 type Entry = std::cmp::Reverse<u64>;
@@ -631,6 +659,15 @@ impl Side {
         }
     }
 
+    /// Empty again, heading for `towards` (the storage kept).
+    fn clear(&mut self, towards: Vec3) {
+        self.towards = towards;
+        self.weight = WEIGHT;
+        self.open.clear();
+        self.node.clear();
+        self.seen.clear();
+    }
+
     fn reached(&self, n: usize) -> bool {
         self.node.get(n).link != 0
     }
@@ -643,17 +680,19 @@ impl Side {
     }
 
     fn push(&mut self, n: usize, g: f64, h: f64, parent: Option<usize>) {
-        let node = self.node.get(n);
+        // (A node's tile is written here unless the node was seen before: then it has one.)
+        let node = self.node.get_mut(n);
         if node.link & CLOSED != 0 || (node.link != 0 && f64::from(node.g) <= g) {
             return;
         }
-        if node.link == 0 {
-            self.seen.push(n as u32);
-        }
-        *self.node.get_mut(n) = Node {
+        let unseen = node.link == 0;
+        *node = Node {
             g: g as f32,
             link: parent.map_or(ROOT, |p| p as u32 + 1),
         };
+        if unseen {
+            self.seen.push(n as u32);
+        }
         self.open.push(entry(g + self.weight * h, n));
     }
 
@@ -676,6 +715,8 @@ impl Side {
 /// first written; an unwritten node reads as `blank`.
 struct Tiled<T: Copy> {
     shift: u32,
+    /// Tiles per row of tiles, as a power of two.
+    col_shift: u32,
     blank: T,
     /// Tile `(i >> 3, j >> 3)`'s place in `tiles` plus one (0: not allocated).
     index: Vec<u32>,
@@ -685,20 +726,30 @@ struct Tiled<T: Copy> {
 impl<T: Copy> Tiled<T> {
     fn new(nx: usize, shift: u32, blank: T) -> Self {
         let rows = nx.div_ceil(8);
-        let cols = ((1usize << shift) / 8).max(1);
+        let col_shift = shift.saturating_sub(3);
         Self {
             shift,
+            col_shift,
             blank,
-            index: vec![0; rows * cols],
+            index: vec![0; rows << col_shift],
             tiles: Vec::new(),
         }
     }
 
+    /// Every node blank again (the storage kept).
+    fn clear(&mut self) {
+        self.index.fill(0);
+        self.tiles.clear();
+    }
+
     /// The tile's slot in `index` and the node's place in the tile.
+    #[inline]
     fn at(&self, n: usize) -> (usize, usize) {
         let (i, j) = (n >> self.shift, n & ((1 << self.shift) - 1));
-        let cols = ((1usize << self.shift) / 8).max(1);
-        ((i >> 3) * cols + (j >> 3), ((i & 7) << 3) | (j & 7))
+        (
+            ((i >> 3) << self.col_shift) | (j >> 3),
+            ((i & 7) << 3) | (j & 7),
+        )
     }
 
     fn get(&self, n: usize) -> T {

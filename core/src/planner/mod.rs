@@ -180,6 +180,8 @@ struct Streamline<'a> {
     /// The nearest the streamline has come to the goal, m.
     best_goal: f64,
     near: Vec<usize>,
+    /// Where the last step went nowhere, and its target.
+    stuck: Option<(Vec3, Vec3)>,
 }
 
 impl<'a> Streamline<'a> {
@@ -200,6 +202,7 @@ impl<'a> Streamline<'a> {
             locals: 0,
             best_goal: (field.goal() - start).norm(),
             near: Vec::new(),
+            stuck: None,
         }
     }
 
@@ -212,14 +215,21 @@ impl<'a> Streamline<'a> {
                 return None;
             }
             let target = self.target();
-            self.field
-                .sample_towards(&self.p, &target, &mut self.memo, &mut self.sample);
+            // The last step went nowhere from here towards the same target: the field (whose
+            // memory settled in that sample) would repeat it, and the progress watch would
+            // count it until caught. Caught now.
+            let stuck = self.stuck == Some((self.p, target));
+            self.stuck = None;
+            if !stuck {
+                self.field
+                    .sample_towards(&self.p, &target, &mut self.memo, &mut self.sample);
+            }
             let v = band_guard(self.field, &self.sample);
             if !v.iter().all(|c| c.is_finite()) {
                 return Some(stall(self.p, "non-finite velocity"));
             }
             let dtarget = (target - self.p).norm();
-            if self.progress.caught(v.norm() / cfg.speed, cfg.d0) {
+            if stuck || self.progress.caught(v.norm() / cfg.speed, cfg.d0) {
                 if let Err(s) = self.escape() {
                     return Some(s);
                 }
@@ -227,12 +237,16 @@ impl<'a> Streamline<'a> {
             }
             let Some(dir) = v.try_normalize(1e-12) else {
                 self.progress.update(dtarget, 0.0);
+                self.stuck = Some((self.p, target));
                 continue;
             };
             let len = self
                 .step
                 .length(self.field, &self.sample, &dir, dtarget.min(dgoal));
             let len = self.certify(&dir, len);
+            if len == 0.0 {
+                self.stuck = Some((self.p, target));
+            }
             self.advance(dir, len);
             self.progress.update((target - self.p).norm(), len);
         }
@@ -269,27 +283,21 @@ impl<'a> Streamline<'a> {
             self.sample.far_bound = far;
         }
         let mut len = len.min(field.safe_step(&self.sample, dir));
-        // No obstacle is nearer than this: a shorter step cannot end inside one.
-        let clear = self
-            .sample
-            .contributions
-            .iter()
-            .filter_map(|c| c.distance)
-            .fold(self.sample.far_bound, f64::min);
-        if len < clear {
-            return len;
-        }
-        let near = &mut self.near;
-        let mut inside = |x: &Vec3| {
-            field.obstacles_near(x, 0.0, near);
-            near.iter().any(|&k| {
-                let q = &field.obstacles()[k];
+        // The step is shorter than the bound on every obstacle without an exact distance
+        // (`far_bound`, which `safe_step` keeps it below): only an obstacle whose exact
+        // distance is no more than the step can hold its end.
+        let sample = &self.sample;
+        let inside = |x: &Vec3, len: f64| {
+            sample.contributions.iter().any(|c| {
+                let q = &field.obstacles()[c.index];
                 // Bounding-sphere test first: F is only evaluated where it can be < 1.
-                (x - q.center).norm_squared() < q.bounding_radius().powi(2) && q.value(x) < 1.0
+                c.distance.is_some_and(|d| d <= len)
+                    && (x - q.center).norm_squared() < q.bounding_radius().powi(2)
+                    && q.value(x) < 1.0
             })
         };
         for _ in 0..40 {
-            if !inside(&field.project(self.p + dir * len)) {
+            if !inside(&field.project(self.p + dir * len), len) {
                 return len;
             }
             len *= 0.5;
