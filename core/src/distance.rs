@@ -657,24 +657,28 @@ fn polynomial_foot(a: f64, b: f64, mx: f64, my: f64, p: [f64; 2]) -> Option<(f64
         let k = sx.max(sy);
         (sx / k, sy / k)
     };
+    // Reciprocals once: the loop multiplies (a division costs several multiplications).
+    let (ia, ib) = (1.0 / a, 1.0 / b);
+    let (cx, cy) = (mx * (mx - 1.0), my * (my - 1.0));
     for _ in 0..40 {
         let (sp, tp) = (ipow(s, nx - 2), ipow(t, ny - 2));
         // g and its derivatives: g_s = mx s^(mx-1), g_ss = mx (mx-1) s^(mx-2), likewise in t.
         let g = sp * s * s + tp * t * t - 1.0;
         let (gs, gt) = (mx * sp * s, my * tp * t);
-        let (gss, gtt) = (mx * (mx - 1.0) * sp, my * (my - 1.0) * tp);
+        let (gss, gtt) = (cx * sp, cy * tp);
         let (ex, ey) = (p[0] - a * s, p[1] - b * t);
         // h = (p - Q) × n with n = (g_s / a, g_t / b) ∝ ∇g in metres.
-        let (nxv, nyv) = (gs / a, gt / b);
+        let (nxv, nyv) = (gs * ia, gt * ib);
         let h = ex * nyv - ey * nxv;
-        let hs = -a * nyv - ey * gss / a;
-        let ht = ex * gtt / b + b * nxv;
+        let hs = -a * nyv - ey * gss * ia;
+        let ht = ex * gtt * ib + b * nxv;
         let det = gs * ht - gt * hs;
         if !(det.is_finite() && det != 0.0) {
             return None;
         }
-        let ds = (gt * h - g * ht) / det;
-        let dt = (g * hs - gs * h) / det;
+        let id = 1.0 / det;
+        let ds = (gt * h - g * ht) * id;
+        let dt = (g * hs - gs * h) * id;
         let (ns, nt) = ((s + ds).clamp(0.0, 1.0), (t + dt).clamp(0.0, 1.0));
         let moved = (ns - s).abs() + (nt - t).abs();
         (s, t) = (ns, nt);

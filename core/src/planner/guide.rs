@@ -653,9 +653,10 @@ impl Side {
         Self {
             towards,
             weight: WEIGHT,
-            open: BinaryHeap::new(),
+            // Room for a local escape's search (a few hundred nodes) without regrowing.
+            open: BinaryHeap::with_capacity(512),
             node: Tiled::new(nx, shift, Node::default()),
-            seen: Vec::new(),
+            seen: Vec::with_capacity(512),
         }
     }
 
@@ -732,7 +733,7 @@ impl<T: Copy> Tiled<T> {
             col_shift,
             blank,
             index: vec![0; rows << col_shift],
-            tiles: Vec::new(),
+            tiles: Vec::with_capacity(16),
         }
     }
 

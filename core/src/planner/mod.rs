@@ -190,7 +190,11 @@ impl<'a> Streamline<'a> {
             field,
             goal: field.goal(),
             p: start,
-            points: vec![start],
+            points: {
+                let mut v = Vec::with_capacity(256);
+                v.push(start);
+                v
+            },
             memo: FlowMemo::default(),
             sample: FlowSample::default(),
             step: StepControl::default(),
