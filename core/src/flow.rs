@@ -541,9 +541,11 @@ impl FlowField {
     /// obstacle's bounding-circle gap; at least `r` for those not found), or the sample's own
     /// [`FlowSample::far_bound`] where that is larger. The culling radius bounds the sample's
     /// own figure; this one lets a step through open water be as long as its other bounds allow.
-    /// Where the sample itself looked `r` round (or farther) its own figure is the answer.
+    /// Where the sample itself looked `r` round (or farther), or where an obstacle it looked at
+    /// set its figure (that obstacle lies within `r` then and is found again), its own figure
+    /// is the answer.
     pub fn far_bound_within(&self, sample: &FlowSample, r: f64, near: &mut Vec<usize>) -> f64 {
-        if r <= sample.looked {
+        if r <= sample.looked || sample.far_bound < sample.looked {
             return sample.far_bound;
         }
         let p = &sample.point;

@@ -384,7 +384,7 @@ impl<'a> GuideGrid<'a> {
                 }
             }
             if first && !out.is_empty() && stop.is_none() {
-                stop = Some(ring + 1);
+                stop = Some(ring);
             }
         }
         out

@@ -599,20 +599,21 @@ pub fn resample(points: &[Vec3], spacing: f64) -> Vec<Vec3> {
     if spacing <= 0.0 || points.len() < 2 {
         return points.to_vec();
     }
-    let pieces: f64 = points
+    // Each segment's number of pieces, then the pieces (the points k/n of the way along).
+    let pieces: Vec<usize> = points
         .windows(2)
-        .map(|w| ((w[1] - w[0]).norm() / spacing).ceil())
-        .sum();
-    let mut out = Vec::with_capacity(pieces as usize + 1);
+        .map(|w| ((w[1] - w[0]).norm() / spacing).ceil() as usize)
+        .collect();
+    let mut out = Vec::with_capacity(pieces.iter().sum::<usize>() + 1);
     out.push(points[0]);
-    for w in points.windows(2) {
-        let len = (w[1] - w[0]).norm();
-        if len == 0.0 {
+    for (w, &n) in points.windows(2).zip(&pieces) {
+        if n == 0 {
             continue;
         }
-        let n = (len / spacing).ceil().max(1.0) as usize;
+        let d = w[1] - w[0];
+        let step = 1.0 / n as f64;
         for k in 1..n {
-            out.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
+            out.push(w[0] + d * (k as f64 * step));
         }
         out.push(w[1]);
     }
