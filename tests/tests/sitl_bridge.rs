@@ -199,6 +199,14 @@ async fn mission_control_started_after_boot_reaches_the_goal_without_collision()
     // mission's speeds (DO_CHANGE_SPEED, at most C) keep the cut corners as clear as the legs
     assert_kept_d0_and_c(&o);
     assert!(summary.min_clearance.unwrap() >= 0.45, "{summary:?}");
+    // it read how the boat's waypoint navigation cuts corners (PARAM_REQUEST_READ)
+    assert!(
+        o.events
+            .iter()
+            .any(|e| e.text.contains("8 of 8 parameters read")),
+        "{:#?}",
+        o.events
+    );
     assert_eq!(summary.collision, None);
     assert_eq!(o.report.refusals, 0, "{:#?}", o.events);
 }

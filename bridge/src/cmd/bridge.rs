@@ -14,7 +14,7 @@ use rescue_core::vessel::VesselParams;
 use rescue_core::Vec3;
 use tokio::sync::watch;
 
-use crate::gcs::corner::{speed_plan, with_speeds, WpNav};
+use crate::gcs::corner::{speed_plan, with_speeds};
 use crate::gcs::moving::{MovingSession, PictureConfig};
 use crate::gcs::plan::{mission_plan, plan_waypoints, MarginReport, PlannedPath};
 use crate::gcs::run::{drive, DriverOptions, Outcome};
@@ -213,7 +213,7 @@ pub fn prepare_scenario(
     let to_plan = scenario.clone();
     let margin = Arc::new(Mutex::new(planned.margin.clone()));
     let latest = Arc::clone(&margin);
-    let mission = MissionSource::FromHome(Box::new(move |datum, at| {
+    let mission = MissionSource::FromHome(Box::new(move |datum, at, nav| {
         let mut s = to_plan.clone();
         s.start = [at[0], at[1], s.start[2]];
         let p = plan_waypoints(&s, &cfg)?;
@@ -236,10 +236,11 @@ pub fn prepare_scenario(
         let mut pts = vec![[start.x, start.y]];
         pts.extend(p.waypoints.iter().map(|w| [w.x, w.y]));
         let z = start.z;
+        // never faster than the autopilot's own WP_SPEED either
         let speeds = speed_plan(
-            &WpNav::ardupilot_default(),
+            nav,
             &pts,
-            s.planner.speed,
+            s.planner.speed.min(nav.speed),
             p.margin.need_m,
             z,
             &|q: &Vec3| p.field.clearance(q),

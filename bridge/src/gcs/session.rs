@@ -21,8 +21,9 @@ use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::{
     MavCmd, MavFrame, MavMessage, MavMissionResult, MavResult, MavSeverity, PositionTargetTypemask,
-    AIS_VESSEL_DATA, COMMAND_ACK_DATA, MISSION_ITEM_INT_DATA, RC_CHANNELS_OVERRIDE_DATA,
-    SET_ACTUATOR_CONTROL_TARGET_DATA, SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    AIS_VESSEL_DATA, COMMAND_ACK_DATA, MISSION_ITEM_INT_DATA, PARAM_REQUEST_READ_DATA,
+    RC_CHANNELS_OVERRIDE_DATA, SET_ACTUATOR_CONTROL_TARGET_DATA,
+    SET_POSITION_TARGET_GLOBAL_INT_DATA,
 };
 
 /// SET_POSITION_TARGET_* `type_mask` of a position only: velocity, acceleration, yaw and yaw
@@ -34,6 +35,7 @@ use serde::Serialize;
 
 use super::command::{CommandConfig, CommandRequest, CommandStatus};
 use super::component::{operator_action, OperatorAction};
+use super::corner::WpNav;
 use super::mission::mission_items;
 use super::moving::{AisUpdate, MovingSession, Source};
 use super::rates::{RateMonitor, RateRequest};
@@ -208,10 +210,12 @@ pub struct PlanInfo {
 }
 
 /// Builds the mission once the vehicle is ready: from the datum (`--home`, or the vehicle's
-/// HOME_POSITION) and where the boat is then (local NED about the datum, m). An error (the
-/// planner cannot reach the goal from there) ends the run.
-pub type MissionBuilder =
-    Box<dyn FnMut(Geodetic, [f64; 2]) -> Result<(MissionPlan, Option<PlanInfo>), String> + Send>;
+/// HOME_POSITION), where the boat is then (local NED about the datum, m) and the autopilot's
+/// waypoint navigation as read from its parameters ([`WpNav`]; ArduPilot's defaults for what it
+/// did not send). An error (the planner cannot reach the goal from there) ends the run.
+pub type MissionBuilder = Box<
+    dyn FnMut(Geodetic, [f64; 2], &WpNav) -> Result<(MissionPlan, Option<PlanInfo>), String> + Send,
+>;
 
 /// Where the mission comes from.
 pub enum MissionSource {
@@ -701,7 +705,8 @@ impl Session {
         if ardupilot && self.view.origin.is_none() {
             ids.push(stream::GPS_GLOBAL_ORIGIN);
         }
-        ids.into_iter()
+        let mut out: Vec<MavMessage> = ids
+            .into_iter()
             .flat_map(|id| {
                 CommandRequest::new(
                     MavCmd::MAV_CMD_REQUEST_MESSAGE,
@@ -712,7 +717,22 @@ impl Session {
                 )
                 .start(now)
             })
-            .collect()
+            .collect();
+        if ardupilot {
+            // how its waypoint navigation cuts corners (gcs::corner): asked by name, an
+            // unknown name gets no answer
+            for name in WpNav::PARAMS {
+                if !self.view.params.contains_key(name) {
+                    out.push(MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+                        param_index: -1,
+                        target_system: sys,
+                        target_component: comp,
+                        param_id: name.into(),
+                    }));
+                }
+            }
+        }
+        out
     }
 
     /// Readiness: ask, check, note what is missing every 10 s; once ready, plan from where
@@ -785,7 +805,31 @@ impl Session {
         }
         if let Some(mut b) = self.builder.take() {
             let datum = self.view.datum.expect("ready implies a datum");
-            match b(datum, here) {
+            let params = &self.view.params;
+            let nav = WpNav::from_params(|n| params.get(n).copied());
+            let read: Vec<String> = WpNav::PARAMS
+                .iter()
+                .filter_map(|n| params.get(*n).map(|v| format!("{n} {v}")))
+                .collect();
+            self.event(
+                now,
+                false,
+                format!(
+                    "autopilot waypoint navigation: {} of {} parameters read ({}); corner radius \
+                     {:.2} m, accel {:.2} m/s², jerk {:.2} m/s³",
+                    read.len(),
+                    WpNav::PARAMS.len(),
+                    if read.is_empty() {
+                        "ArduPilot's defaults".to_string()
+                    } else {
+                        read.join(", ")
+                    },
+                    nav.corner_radius(),
+                    nav.accel,
+                    nav.jerk
+                ),
+            );
+            match b(datum, here, &nav) {
                 Ok((plan, info)) => {
                     self.report.waypoints = plan.waypoints.len();
                     self.report.plan_start = Some(here);
@@ -2398,7 +2442,7 @@ mod tests {
         let seen = homes.clone();
         let mut s = Session::new(
             SessionConfig::new(Control::Mission, Until::Uploaded, goal, 1.0),
-            MissionSource::FromHome(Box::new(move |h, _at| {
+            MissionSource::FromHome(Box::new(move |h, _at, _nav| {
                 seen.lock().unwrap().push(h);
                 Ok((plan(), None))
             })),

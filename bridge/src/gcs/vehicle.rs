@@ -183,6 +183,8 @@ pub struct VehicleView {
     /// Positions dropped: LOCAL_POSITION_NED without an origin, GLOBAL_POSITION_INT at 0, 0,
     /// either before a datum.
     pub positions_dropped: u64,
+    /// Parameter values the vehicle sent (PARAM_VALUE), by name.
+    pub params: std::collections::BTreeMap<String, f64>,
 }
 
 impl VehicleView {
@@ -277,6 +279,10 @@ impl VehicleView {
                 self.telemetry.attitude_at = Some(now);
             }
             MavMessage::GPS_RAW_INT(g) => self.gps_fix = Some(g.fix_type),
+            MavMessage::PARAM_VALUE(v) if v.param_value.is_finite() => {
+                let name = crate::sitl::params::param_name(&v.param_id);
+                self.params.insert(name, f64::from(v.param_value));
+            }
             MavMessage::EKF_STATUS_REPORT(e) => self.ekf_flags = Some(e.flags),
             MavMessage::GPS_GLOBAL_ORIGIN(o) => {
                 self.origin = Some(Geodetic::from_e7(o.latitude, o.longitude, o.altitude));

@@ -64,8 +64,12 @@ pub struct ServeSummary {
 
 /// Wall-clock step of the loop.
 const TICK: Duration = Duration::from_millis(5);
-/// Longest wall-time gap simulated in one go (after a stall the boat does not jump).
-const MAX_GAP: Duration = Duration::from_millis(250);
+/// Longest wall-time gap simulated in one go, five ticks. A host too loaded to run the loop
+/// every tick slows the simulated clock instead of running the boat on old commands for a long
+/// stretch of simulated time (a 250 ms stall was a second of open-loop driving at speed-up 4),
+/// as ArduPilot's SITL, whose clock advances by its own loop's steps, runs slower than its
+/// speed-up on a slow host.
+const MAX_GAP: Duration = Duration::from_millis(25);
 
 /// Merges the incoming channels of several links into one.
 pub fn merge<T: Send + 'static>(receivers: Vec<mpsc::Receiver<T>>) -> mpsc::Receiver<T> {

@@ -24,6 +24,7 @@ use super::mission::{self, MissionConfig, MissionEvent, MissionServer, Partner};
 use super::params::{self, ParamTable};
 use super::plant::{self, VesselParams, VesselState};
 use super::telemetry::{can_send, ids, IntervalResult, Scheduler, ARDUPILOT_STREAMS};
+use crate::gcs::corner::{blend, WpNav};
 use crate::geo::{Geodetic, LocalFrame};
 use crate::link::dialect::*;
 use crate::link::frame::{self, statustext_chunks, RawMessage};
@@ -193,15 +194,11 @@ enum Following {
 }
 
 /// The polyline `points` (legs flown at `speeds`) with each inner corner replaced by the
-/// target path ArduPilot's waypoint navigation blends round it ([`crate::gcs::corner::blend`],
-/// `WP_RADIUS` and the speeds from the mission, its default accelerations); a blend that would
+/// target path ArduPilot's waypoint navigation blends round it ([`crate::gcs::corner::blend`]
+/// with the boat's `WP_*`, `TURN_RADIUS`, `ATC_*` parameters and the mission's speeds); a blend
+/// that would
 /// overlap the one before on a short leg is left out (the corner kept).
-fn blended(cfg: &VehicleConfig, points: &[[f64; 2]], speeds: &[f64]) -> Vec<[f64; 2]> {
-    use crate::gcs::corner::{blend, WpNav};
-    let nav = WpNav {
-        wp_radius: cfg.wp_radius,
-        ..WpNav::ardupilot_default()
-    };
+fn blended(nav: &WpNav, points: &[[f64; 2]], speeds: &[f64]) -> Vec<[f64; 2]> {
     let mut out = vec![points[0]];
     let mut used = 0.0; // length of the leg into this corner taken by the blend before
     for k in 1..points.len() {
@@ -211,9 +208,9 @@ fn blended(cfg: &VehicleConfig, points: &[[f64; 2]], speeds: &[f64]) -> Vec<[f64
             out.push(b);
             break;
         };
-        let v_in = speeds.get(k - 1).copied().unwrap_or(cfg.wp_speed);
+        let v_in = speeds.get(k - 1).copied().unwrap_or(nav.speed);
         let v_out = speeds.get(k).copied().unwrap_or(v_in);
-        let curve = blend(&nav, a, b, c, v_in, v_out);
+        let curve = blend(nav, a, b, c, v_in, v_out);
         let reach =
             |p: Option<&[f64; 2]>, q: [f64; 2]| p.map_or(0.0, |p| (p[0] - q[0]).hypot(p[1] - q[1]));
         let before = reach(curve.first(), b);
@@ -1486,7 +1483,8 @@ impl Vehicle {
             }
             // ArduPilot's S-curves blend the legs at every waypoint it does not stop at: the
             // boat's target leaves each corner inside (gcs::corner::blend)
-            let points = blended(&self.cfg, &points, &speeds);
+            let nav = WpNav::from_params(|n| self.params.value(n));
+            let points = blended(&nav, &points, &speeds);
             let f = plant::Follower::new(
                 &self.cfg.params,
                 &self.cfg.guidance,
