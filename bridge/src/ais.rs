@@ -341,6 +341,136 @@ impl AisReport {
     }
 }
 
+/// Bound on the error of an AIS position in a local NED frame, per axis, m: half the 1/10000
+/// minute grid (at most 0.0931 m of latitude on WGS84, less of longitude) plus the 1e-7°
+/// rounding of `AIS_VESSEL` (0.0056 m).
+pub const POSITION_HALF_GRID_M: f64 = 0.1;
+
+/// The fastest a person in the water is taken to drift when a report gives no course or speed,
+/// m/s (4 knots: more than any tidal stream in a harbour).
+pub const MAX_DRIFT_MPS: f64 = 2.0;
+
+/// Bound, per NED axis, on the error of the velocity an AIS report gives at `sog` m/s: half a
+/// 0.1-knot step plus the cm/s truncation, and half a 0.1° step of the course, m/s.
+pub fn velocity_half_width(sog: f64) -> f64 {
+    let speed = 0.05 * KNOT + 0.01;
+    speed + (sog + speed) * 0.05_f64.to_radians()
+}
+
+/// One position report of a drifting target in a local NED frame (an AIS-SART's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriftFix {
+    /// Time of the report, s ...
+    pub at_s: f64,
+    /// ... to within this, s.
+    pub time_error_s: f64,
+    /// Reported position `[north, east]`, m (within [`POSITION_HALF_GRID_M`] per axis).
+    pub position: [f64; 2],
+    /// Reported velocity `[north, east]`, m/s, and its bound per axis, m/s (`None`: no
+    /// course or speed reported).
+    pub velocity: Option<([f64; 2], f64)>,
+}
+
+/// Where a target drifting at a constant velocity is, from its reports ([`drift_estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriftEstimate {
+    /// Position, m.
+    pub position: [f64; 2],
+    /// Velocity, m/s.
+    pub velocity: [f64; 2],
+    /// Bound on the position's error, m: the target is within this of [`Self::position`].
+    pub bound_m: f64,
+    /// How many reports the estimate rests on (1 when the reports do not fit one constant
+    /// drift: then only the newest is used).
+    pub fixes: usize,
+}
+
+/// The tightest estimate the reports allow of a target drifting at a constant velocity, at
+/// time `t` (a set-membership estimate, per NED axis). Per axis the unknowns are the position
+/// `p` at the newest report's time `t_n` and the velocity `v`; each report `i` says
+/// `|p + v (t_i - t_n) - z_i| ≤ e + δ_i |v|max` (`e` = [`POSITION_HALF_GRID_M`], `δ_i` its
+/// [`DriftFix::time_error_s`]) and its course and speed put `v` in a box
+/// (`v_i ± w_i`, [`velocity_half_width`]). The set of `(p, v)` these allow is a convex polygon;
+/// the position at `t`, `p + v (t - t_n)`, is linear on it, so its range is spanned by the
+/// polygon's vertices: the estimate is the middle of that range, the bound its half-width
+/// (both axes combined). With one report this is the report moved on at its course and speed,
+/// the bound growing with the speed's grid; with reports a minute apart the positions pin the
+/// velocity far better than AIS's 0.1-knot speed (≈ 0.2 m over a minute instead of 1.5 m).
+/// Reports that no constant drift fits (the drift changed) are dropped oldest first until the
+/// rest fit (at worst the newest alone). `fixes` in time order; `None` without one.
+pub fn drift_estimate(fixes: &[DriftFix], t: f64) -> Option<DriftEstimate> {
+    let newest = fixes.last()?;
+    let fit = |fs: &[DriftFix]| -> Option<[(f64, f64, f64, f64); 2]> {
+        let a0 = axis_range(fs, newest.at_s, t, 0)?;
+        let a1 = axis_range(fs, newest.at_s, t, 1)?;
+        Some([a0, a1])
+    };
+    let (axes, n) = (0..fixes.len()).find_map(|k| {
+        let rest = &fixes[k..];
+        fit(rest).map(|a| (a, rest.len()))
+    })?;
+    let mid = |lo: f64, hi: f64| 0.5 * (lo + hi);
+    Some(DriftEstimate {
+        position: [mid(axes[0].0, axes[0].1), mid(axes[1].0, axes[1].1)],
+        velocity: [mid(axes[0].2, axes[0].3), mid(axes[1].2, axes[1].3)],
+        bound_m: (0.5 * (axes[0].1 - axes[0].0)).hypot(0.5 * (axes[1].1 - axes[1].0)),
+        fixes: n,
+    })
+}
+
+/// One axis of [`drift_estimate`]: the range of the position at `t` and of the velocity over
+/// the polygon the reports allow (`None` if it is empty).
+fn axis_range(fixes: &[DriftFix], t_ref: f64, t: f64, axis: usize) -> Option<(f64, f64, f64, f64)> {
+    // the velocity box: every report's, intersected (the drift is constant)
+    let (mut v_lo, mut v_hi) = (-MAX_DRIFT_MPS, MAX_DRIFT_MPS);
+    for f in fixes {
+        if let Some((v, w)) = f.velocity {
+            v_lo = v_lo.max(v[axis] - w);
+            v_hi = v_hi.min(v[axis] + w);
+        }
+    }
+    if v_lo > v_hi {
+        return None;
+    }
+    let vmax = v_lo.abs().max(v_hi.abs());
+    let e = |f: &DriftFix| POSITION_HALF_GRID_M + f.time_error_s * vmax;
+    // the polygon's edges: a p + b v = c
+    let mut lines: Vec<(f64, f64, f64)> = vec![(0.0, 1.0, v_lo), (0.0, 1.0, v_hi)];
+    for f in fixes {
+        let d = f.at_s - t_ref;
+        lines.push((1.0, d, f.position[axis] + e(f)));
+        lines.push((1.0, d, f.position[axis] - e(f)));
+    }
+    let tol = 1e-9;
+    let inside = |p: f64, v: f64| {
+        v >= v_lo - tol
+            && v <= v_hi + tol
+            && fixes
+                .iter()
+                .all(|f| (p + v * (f.at_s - t_ref) - f.position[axis]).abs() <= e(f) + tol)
+    };
+    let mut out: Option<(f64, f64, f64, f64)> = None;
+    for (i, &(a1, b1, c1)) in lines.iter().enumerate() {
+        for &(a2, b2, c2) in &lines[i + 1..] {
+            let det = a1 * b2 - a2 * b1;
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let p = (c1 * b2 - c2 * b1) / det;
+            let v = (a1 * c2 - a2 * c1) / det;
+            if !inside(p, v) {
+                continue;
+            }
+            let x = p + v * (t - t_ref);
+            out = Some(match out {
+                None => (x, x, v, v),
+                Some((lo, hi, vl, vh)) => (lo.min(x), hi.max(x), vl.min(v), vh.max(v)),
+            });
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -502,5 +632,100 @@ mod tests {
             ais_name("tug bo@t ñ and a very long name"),
             "TUG BO T   AND A VER"
         );
+    }
+
+    /// A beacon drifting at a constant velocity, reporting every 60 s through the AIS grids
+    /// (to_message → from_message), the report times off by up to `δ`: the truth is always
+    /// within the estimate's bound, and two reports pin the drift.
+    #[test]
+    fn drift_estimates_hold_the_truth_within_their_bound_on_the_ais_grid() {
+        use crate::geo::LocalFrame;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+        let delta = 0.1;
+        // worst bound with 1, 2, 3 reports, 5 s and 20 s after the newest; worst error/bound
+        let (mut worst, mut ratio, mut checks) = ([[0.0_f64; 2]; 3], 0.0_f64, 0);
+        for _ in 0..400 {
+            let home = Geodetic::new(
+                rng.gen_range(-70.0..70.0),
+                rng.gen_range(-179.0..179.0),
+                0.0,
+            )
+            .unwrap();
+            let frame = LocalFrame::new(home);
+            let p0 = [rng.gen_range(-300.0..300.0), rng.gen_range(-300.0..300.0)];
+            let (speed, dir) = (
+                rng.gen_range(0.0..1.0),
+                rng.gen_range(0.0..std::f64::consts::TAU),
+            );
+            let v = [speed * dir.cos(), speed * dir.sin()];
+            let truth = |t: f64| [p0[0] + v[0] * t, p0[1] + v[1] * t];
+            let mut fixes = Vec::new();
+            for k in 0..3 {
+                let t = 60.0 * k as f64;
+                let p = truth(t);
+                let r = AisReport {
+                    mmsi: 970_010_001,
+                    position: frame.to_geodetic([p[0], p[1], 0.0]),
+                    cog_deg: Some(v[1].atan2(v[0]).to_degrees().rem_euclid(360.0)),
+                    sog_mps: Some(speed),
+                    heading_deg: None,
+                    turn_rate_dps: None,
+                    dimensions_m: None,
+                    nav_status: AisNavStatus::AIS_NAV_STATUS_AIS_SART,
+                    name: None,
+                    high_accuracy: true,
+                    age_s: 0.0,
+                };
+                let m = r.to_message();
+                let back = AisReport::from_message(&m).unwrap();
+                let vel = back.velocity_ned().unwrap();
+                fixes.push(DriftFix {
+                    at_s: t + rng.gen_range(-delta..=delta),
+                    time_error_s: delta,
+                    position: frame.to_ned_surface_e7(m.lat, m.lon),
+                    velocity: Some((vel, velocity_half_width(vel[0].hypot(vel[1])))),
+                });
+                for (j, tau) in [0.0, 5.0, 20.0, 59.0].into_iter().enumerate() {
+                    let e = drift_estimate(&fixes, t + tau).unwrap();
+                    assert_eq!(e.fixes, k + 1, "a constant drift fits every report");
+                    let q = truth(t + tau);
+                    let err = (e.position[0] - q[0]).hypot(e.position[1] - q[1]);
+                    assert!(
+                        err <= e.bound_m + 1e-9,
+                        "{k} reports, {tau} s on: error {err:.4} m > bound {:.4} m",
+                        e.bound_m
+                    );
+                    ratio = ratio.max(err / e.bound_m);
+                    checks += 1;
+                    if j == 1 || j == 2 {
+                        worst[k][j - 1] = worst[k][j - 1].max(e.bound_m);
+                    }
+                }
+            }
+        }
+        println!(
+            "{checks} checks, worst error/bound {ratio:.2}; worst bound 5 s / 20 s after the \
+             newest of 1, 2, 3 reports: {worst:.3?} m"
+        );
+        // one report: the speed grid; two a minute apart: the positions
+        assert!(worst[0][1] > 0.7, "{worst:?}");
+        assert!(worst[1][0] <= 0.3 && worst[2][0] <= 0.3, "{worst:?}");
+        // a drift that changed: the newest report alone
+        let f = |t: f64, y: f64, vy: f64| DriftFix {
+            at_s: t,
+            time_error_s: delta,
+            position: [0.0, y],
+            velocity: Some(([0.0, vy], velocity_half_width(vy))),
+        };
+        let e = drift_estimate(&[f(0.0, 0.0, 0.5), f(60.0, 50.0, 0.5)], 70.0).unwrap();
+        assert_eq!(e.fixes, 1);
+        assert!((e.position[1] - 55.0).abs() < 1e-9, "{e:?}");
+        // ... and the reports since fit again (a beacon at rest before the scenario started)
+        let fixes = [f(0.0, 0.0, 0.0), f(42.0, 0.0, 0.5), f(102.0, 30.0, 0.5)];
+        let e = drift_estimate(&fixes, 110.0).unwrap();
+        assert_eq!(e.fixes, 2);
+        assert!((e.position[1] - 34.0).abs() <= e.bound_m, "{e:?}");
+        assert_eq!(drift_estimate(&[], 0.0), None);
     }
 }

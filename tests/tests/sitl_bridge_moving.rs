@@ -4,9 +4,13 @@
 //! in this process over UDP on 127.0.0.1 (ports chosen by the OS), the boat booting as strictly
 //! as an ArduPilot Rover SITL and sped up.
 //!
-//! Judged from the boat's own truth (`sitl::harbour`): the boat came within the bridge's goal
-//! tolerance of the person (or the goal), never within D0 of any vessel's hull at any instant (a
-//! lower bound over each 0.01 s physics step, both moving) nor of an obstacle, no collision.
+//! Judged from the boat's own truth (`sitl::harbour`): the boat came within the scenario's goal
+//! tolerance of the drifting person (the bridge estimates them from the AIS-SART's reports, a
+//! minute apart, and meets them only where its stated error bound leaves room: see
+//! `gcs::moving`), or within the bridge's arrive radius of a fixed goal, never within D0 of any
+//! vessel's hull at any instant (a lower bound over each 0.01 s physics step, both moving) nor
+//! of an obstacle, no collision. The times the bridge gives the beacon's reports are checked
+//! against the sitl's (within the error the bridge assumes of them).
 //! Both controls: thruster control (the moving pilot's path flown by `gcs::track`) and mission
 //! control (GUIDED, SET_POSITION_TARGET_GLOBAL_INT at ≥ 2 Hz of vehicle time, no mission):
 //! head-on, crossing from starboard, overtaking and the harbour mouth, each in both.
@@ -71,11 +75,23 @@ async fn fly(name: &str, control: Control) {
     let vessel = truth.min_vessel_clearance.unwrap_or(f64::INFINITY);
     let person = truth.min_target_distance.expect("distance to the person");
     let stat = s.min_clearance.unwrap_or(f64::INFINITY);
+    // a drifting person: the scenario's goal tolerance; a fixed goal: the bridge's radius
+    let within = if scenario.target.is_some() {
+        scenario.planner.goal_tolerance
+    } else {
+        ARRIVE
+    };
+    let arrived_at = o
+        .events
+        .iter()
+        .find(|e| e.text.starts_with("arrived"))
+        .map(|e| e.text.clone());
     println!(
         "{name} {control:?}: until met {}, arrived at {:.1} s (bridge), truth: closest to the \
          person/goal {person:.2} m, least distance to a vessel {vessel:.2} m, to an obstacle \
          {stat:.2} m, collision {:?}; AIS {} reports, {} tracks dropped, {} re-plans ({} \
-         blocked), {} GUIDED targets, {} thruster commands, sim {:.1} s",
+         blocked, {} waiting for the beacon, {} meetings missed), {} GUIDED targets, {} thruster commands, sim \
+         {:.1} s; beacon reports timed {:.3?} s, sent at {:.3?} s; {arrived_at:?}",
         r.until_met,
         r.arrival_time_s.unwrap_or(f64::NAN),
         s.collision,
@@ -83,13 +99,33 @@ async fn fly(name: &str, control: Control) {
         m.tracks_dropped,
         m.replans,
         m.blocked,
+        m.waits,
+        m.missed_meetings,
         m.guided_targets,
         r.thruster_commands,
         s.sim_time,
+        m.person_fixes_s,
+        truth.sart_reports_s,
     );
     assert!(r.until_met && r.arrived, "{r:#?}\nevents {:#?}", o.events);
     assert_eq!(s.collision, None, "{:#?}", o.events);
-    assert!(person <= ARRIVE, "closest to the person {person:.2} m");
+    assert!(
+        person <= within,
+        "closest to the person/goal {person:.3} m > {within} m"
+    );
+    // each beacon report as the bridge timed it, against when the sitl sent it
+    for &(f, dt) in &m.person_fixes_s {
+        let sent = truth
+            .sart_reports_s
+            .iter()
+            .copied()
+            .min_by(|a, b| (a - f).abs().total_cmp(&(b - f).abs()))
+            .expect("the sitl sent the beacon's reports");
+        assert!(
+            (f - sent).abs() <= dt,
+            "beacon report timed {f:.3} s, sent at {sent:.3} s: off by more than its {dt:.3} s"
+        );
+    }
     assert!(
         vessel >= d0,
         "came to {vessel:.3} m of a vessel (D0 = {d0} m)"

@@ -265,7 +265,7 @@ pub fn run(args: Args) -> ExitCode {
         };
         let summary =
             server::serve(vehicle, links, incoming, opts, interrupted(), args.sysid, 1).await;
-        let harbour = summary.harbour.map_or(String::new(), |h| {
+        let harbour = summary.harbour.as_ref().map_or(String::new(), |h| {
             let m = |v: Option<f64>| v.map_or("-".into(), |d| format!("{d:.2} m"));
             format!(
                 ", least distance to a vessel {}, to the person (or goal) {}",

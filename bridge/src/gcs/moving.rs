@@ -37,7 +37,10 @@ use rescue_core::scenario::Scenario;
 use rescue_core::traffic::{intercept, Vec2};
 
 use super::track::TrackController;
-use crate::ais::{class_a_interval, AisError, AisReport, KNOT, SART_INTERVAL_S};
+use crate::ais::{
+    class_a_interval, drift_estimate, velocity_half_width, AisError, AisReport, DriftEstimate,
+    DriftFix, KNOT, SART_INTERVAL_S,
+};
 use crate::geo::LocalFrame;
 
 /// Settings of the bridge's traffic picture and moving pilot.
@@ -62,6 +65,21 @@ pub struct PictureConfig {
     /// Mission control plans with D0 larger by this (the autopilot flies straight lines to its
     /// targets with its own tracking error), m.
     pub guided_margin_m: f64,
+    /// Bound on the error of a report's time taken from the bridge's estimate of the vehicle's
+    /// clock at receipt (a beacon heard before any position sample), s; otherwise a beacon's
+    /// report is timed between the vehicle-time stamps of the position samples heard just
+    /// before and just after it ([`TrafficPicture::on_sample`]).
+    pub clock_error_s: f64,
+    /// The person's estimate rests on at most this many of the beacon's newest reports.
+    pub drift_fixes: usize,
+    /// A drifting person: the boat meets them only where the estimate's bound, predicted for the
+    /// meeting, leaves this much of the goal tolerance for its own tracking error, m ...
+    pub pass_margin_m: f64,
+    /// ... else it waits this far short of where they will be just after the beacon's next
+    /// report, m, ...
+    pub standoff_m: f64,
+    /// ... this long after the report is due, s.
+    pub report_wait_s: f64,
 }
 
 impl Default for PictureConfig {
@@ -71,10 +89,15 @@ impl Default for PictureConfig {
             default_radius_m: 5.0,
             stale_intervals: 3.5,
             slot_s: 0.2,
-            carrot_m: 6.0,
+            carrot_m: 15.0,
             min_carrot_m: 3.0,
             chord_m: 0.25,
             guided_margin_m: 0.5,
+            clock_error_s: 0.1,
+            drift_fixes: 8,
+            pass_margin_m: 0.2,
+            standoff_m: 5.0,
+            report_wait_s: 2.0,
         }
     }
 }
@@ -151,6 +174,14 @@ pub struct TrafficPicture {
     /// [`TrafficPicture::vessel_keys`]).
     tracks: Vec<Track>,
     operator_target: Option<Vec2>,
+    /// The person's beacon (the first AIS-SART heard) and its newest reports.
+    person_mmsi: Option<u32>,
+    person_fixes: Vec<DriftFix>,
+    /// The beacon's reports heard since the last position sample: the report, that sample's
+    /// vehicle time, the report's age, s.
+    pending: Vec<(DriftFix, f64, f64)>,
+    /// Vehicle time of the last position sample, s.
+    last_sample_s: Option<f64>,
     /// Reports read.
     pub reports: u64,
     /// Messages refused (no position, a bad MMSI).
@@ -186,7 +217,8 @@ impl TrafficPicture {
         };
         self.reports += 1;
         let at_s = now_s - r.age_s;
-        let ned = frame.to_ned(&r.position);
+        // on the datum's surface: the report carries no altitude
+        let ned = frame.to_ned_surface_e7(m.lat, m.lon);
         let velocity = r.velocity_ned().unwrap_or([0.0, 0.0]);
         let sog = velocity[0].hypot(velocity[1]);
         let sart = r.is_sart();
@@ -214,16 +246,63 @@ impl TrafficPicture {
             sart,
             source,
         };
-        match self.tracks.iter_mut().find(|t| t.mmsi == r.mmsi) {
-            Some(t) if at_s <= t.at_s + 1e-6 => Ok(AisUpdate::Old),
+        // An entry sent again carries its age in whole seconds (tslc): the same report, its
+        // time known only to within 1 s, is no newer report.
+        let resent = |t: &Track| {
+            t.position == track.position
+                && t.velocity == track.velocity
+                && at_s < t.at_s + 1.0 + self.cfg.clock_error_s
+        };
+        let update = match self.tracks.iter_mut().find(|t| t.mmsi == r.mmsi) {
+            Some(t) if at_s <= t.at_s + 1e-6 || resent(t) => return Ok(AisUpdate::Old),
             Some(t) => {
-                *t = track;
-                Ok(AisUpdate::Updated)
+                *t = track.clone();
+                AisUpdate::Updated
             }
             None => {
                 self.tracks.push(track.clone());
-                Ok(AisUpdate::New(track))
+                AisUpdate::New(track.clone())
             }
+        };
+        if sart && *self.person_mmsi.get_or_insert(r.mmsi) == r.mmsi {
+            let fix = DriftFix {
+                at_s,
+                time_error_s: self.cfg.clock_error_s,
+                position: track.position,
+                velocity: r
+                    .velocity_ned()
+                    .map(|v| (v, velocity_half_width(v[0].hypot(v[1])))),
+            };
+            match self.last_sample_s {
+                Some(before) => self.pending.push((fix, before, r.age_s)),
+                None => self.add_fix(fix),
+            }
+        }
+        Ok(update)
+    }
+
+    /// A position sample of the vehicle stamped `vehicle_s` (vehicle time) was heard: a beacon
+    /// report heard since the last one was sent between the two stamps (the vehicle link
+    /// keeps its order), so it is timed at their middle, to within half their gap.
+    pub fn on_sample(&mut self, vehicle_s: f64) {
+        for (mut fix, before, age) in std::mem::take(&mut self.pending) {
+            let (a, b) = (before.min(vehicle_s), before.max(vehicle_s));
+            fix.at_s = 0.5 * (a + b) - age;
+            fix.time_error_s = 0.5 * (b - a) + 1e-3;
+            self.add_fix(fix);
+        }
+        self.last_sample_s = Some(vehicle_s);
+    }
+
+    fn add_fix(&mut self, fix: DriftFix) {
+        if self.person_fixes.last().is_some_and(|l| fix.at_s <= l.at_s) {
+            return;
+        }
+        self.person_fixes.push(fix);
+        let keep = self.cfg.drift_fixes.max(1);
+        let n = self.person_fixes.len();
+        if n > keep {
+            self.person_fixes.drain(..n - keep);
         }
     }
 
@@ -235,6 +314,11 @@ impl TrafficPicture {
             .partition(|t| now_s - t.at_s <= k * t.interval_s);
         self.tracks = keep;
         self.dropped += gone.len() as u64;
+        if gone.iter().any(|t| Some(t.mmsi) == self.person_mmsi) {
+            self.person_mmsi = None;
+            self.person_fixes.clear();
+            self.pending.clear();
+        }
         gone
     }
 
@@ -275,19 +359,55 @@ impl TrafficPicture {
     }
 
     /// The person at vehicle time `now_s`: where (m), drifting how (m/s), and the bound of
-    /// AIS's error on that position (m; 0 for the operator's target). The operator's target
-    /// first, else the first AIS-SART heard.
+    /// the estimate's error on that position (m; 0 for the operator's target). The operator's
+    /// target first, else the first AIS-SART heard, estimated from its newest reports
+    /// ([`drift_estimate`]: a constant drift through every report within AIS's grids).
     pub fn person(&self, now_s: f64) -> Option<(Vec2, Vec2, f64)> {
         if let Some(p) = self.operator_target {
             return Some((p, [0.0, 0.0], 0.0));
         }
-        let t = self.tracks.iter().find(|t| t.sart)?;
-        let sog = t.velocity[0].hypot(t.velocity[1]);
-        Some((
-            t.position_at(now_s),
-            t.velocity,
-            position_uncertainty(now_s - t.at_s, sog),
-        ))
+        let e = self.person_estimate(now_s)?;
+        Some((e.position, e.velocity, e.bound_m))
+    }
+
+    /// The beacon's estimate at vehicle time `now_s` (`None` without an AIS-SART).
+    pub fn person_estimate(&self, now_s: f64) -> Option<DriftEstimate> {
+        drift_estimate(&self.person_fixes, now_s)
+    }
+
+    /// The vehicle time the beacon's next report is due (its newest report's time plus
+    /// [`SART_INTERVAL_S`]), s.
+    pub fn person_next_report(&self) -> Option<f64> {
+        let newest = self.person_fixes.iter().map(|f| f.at_s).reduce(f64::max)?;
+        Some(newest + SART_INTERVAL_S)
+    }
+
+    /// The bound the beacon's estimate will have at vehicle time `t_s` as far as the bridge
+    /// can tell at `now_s`: with the reports held, and, from when it is due, the next report
+    /// (taken where the estimate puts the person then, on the same grids), m.
+    pub fn person_bound_at(&self, now_s: f64, t_s: f64) -> Option<f64> {
+        let next = self.person_next_report()?;
+        if t_s < next.max(now_s) {
+            return Some(self.person_estimate(t_s)?.bound_m);
+        }
+        let e = self.person_estimate(next)?;
+        let newest = self.person_fixes.last()?;
+        let mut fixes = self.person_fixes.clone();
+        fixes.push(DriftFix {
+            at_s: next,
+            time_error_s: newest.time_error_s,
+            position: e.position,
+            velocity: newest.velocity,
+        });
+        Some(drift_estimate(&fixes, t_s)?.bound_m)
+    }
+
+    /// The times of the beacon's reports held and their error bounds (vehicle time, s).
+    pub fn person_fix_times(&self) -> Vec<(f64, f64)> {
+        self.person_fixes
+            .iter()
+            .map(|f| (f.at_s, f.time_error_s))
+            .collect()
     }
 }
 
@@ -320,6 +440,11 @@ impl VehicleClock {
         self.last = Some((now, vehicle_s));
     }
 
+    /// The vehicle's time of the last sample, s (`None` before one).
+    pub fn last_sample(&self) -> Option<f64> {
+        self.last.map(|(_, v)| v)
+    }
+
     /// The vehicle's time at bridge time `now`, s (`None` before a sample).
     pub fn now(&self, now: Duration) -> Option<f64> {
         let (w, v) = self.last?;
@@ -328,11 +453,30 @@ impl VehicleClock {
     }
 }
 
+/// How the boat approaches its aim ([`MovingPilot::aim`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Approach {
+    /// A fixed goal (or a person at rest): the path ends there.
+    Goal,
+    /// The meeting point with the drifting person, passed under way.
+    Meet,
+    /// A person too fast to meet: straight at where they are.
+    Chase,
+    /// Waiting short of where the person will be after the beacon's report due at `until_s`
+    /// (vehicle time, s): the path ends there.
+    Wait {
+        /// When the report is due, s.
+        until_s: f64,
+    },
+}
+
 /// What a re-plan gave.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Slot {
     /// The aim, m.
     pub aim: Vec2,
+    /// How it is approached.
+    pub approach: Approach,
     /// The path flown: the plan, extended past a meeting point with a drifting person, m.
     pub points: Vec<Vec2>,
     /// Static clearance of each point, m.
@@ -352,6 +496,8 @@ pub struct MovingPilot {
     goal: Vec2,
     cruise: f64,
     d0: f64,
+    /// The scenario's goal tolerance, m.
+    goal_tolerance: f64,
     /// Vehicle time of the last re-plan.
     last_s: Option<f64>,
     last: Option<Slot>,
@@ -361,6 +507,11 @@ pub struct MovingPilot {
     pub replans: u64,
     /// Re-plans whose streamline could not move on.
     pub blocked: u64,
+    /// Re-plans that waited for the beacon's next report.
+    pub waits: u64,
+    /// Meetings given up for a wait (the boat passed without arriving).
+    pub missed: u64,
+    last_approach: Option<Approach>,
 }
 
 impl MovingPilot {
@@ -388,11 +539,15 @@ impl MovingPilot {
             goal: [scenario.goal[0], scenario.goal[1]],
             cruise: scenario.planner.speed,
             d0: scenario.planner.d0,
+            goal_tolerance: scenario.planner.goal_tolerance,
             last_s: None,
             last: None,
             track,
             replans: 0,
             blocked: 0,
+            waits: 0,
+            missed: 0,
+            last_approach: None,
         })
     }
 
@@ -417,17 +572,60 @@ impl MovingPilot {
             .is_none_or(|t| now_s - t >= self.cfg.slot_s - 1e-9 || now_s < t)
     }
 
+    /// Where the boat heads at vehicle time `now_s` for `picture`'s person (the scenario's goal
+    /// without one), and whether it meets them there under way. A drifting person is met at the
+    /// intercept point ([`intercept`]) when the estimate's bound predicted for the meeting
+    /// ([`TrafficPicture::person_bound_at`]) is at most the goal tolerance less
+    /// [`PictureConfig::pass_margin_m`] (so that passing through the estimate brings the boat
+    /// within the goal tolerance of the person). Otherwise (a beacon heard once: its speed on
+    /// the 0.1-knot grid is up to 3.6 cm/s off, 2 m after a minute) the boat waits
+    /// [`PictureConfig::standoff_m`] short of where the person will be
+    /// [`PictureConfig::report_wait_s`] after the first report due no earlier than it could
+    /// meet them; that report pins the drift and the boat then meets them from there.
+    pub fn aim(&self, now_s: f64, boat: Vec2, picture: &TrafficPicture) -> (Vec2, Approach) {
+        let Some((p, drift, _)) = picture.person(now_s) else {
+            return (self.goal, Approach::Goal);
+        };
+        if drift[0].hypot(drift[1]) <= 1e-3 {
+            return (p, Approach::Goal);
+        }
+        let Some((t_meet, meet)) = intercept(boat, self.cruise, p, drift) else {
+            return (p, Approach::Chase);
+        };
+        let ok = self.goal_tolerance - self.cfg.pass_margin_m;
+        let at = now_s + t_meet;
+        if picture.person_bound_at(now_s, at).is_some_and(|b| b <= ok) {
+            return (meet, Approach::Meet);
+        }
+        let Some(mut next) = picture.person_next_report() else {
+            return (meet, Approach::Meet); // the operator's target: no beacon
+        };
+        while next < at {
+            next += SART_INTERVAL_S;
+        }
+        let t = next + self.cfg.report_wait_s - now_s;
+        let there = [p[0] + drift[0] * t, p[1] + drift[1] * t];
+        let (dx, dy) = (there[0] - boat[0], there[1] - boat[1]);
+        let d = dx.hypot(dy);
+        let back = self.cfg.standoff_m.min(d);
+        let wait = if d > 1e-9 {
+            [there[0] - dx / d * back, there[1] - dy / d * back]
+        } else {
+            there
+        };
+        (wait, Approach::Wait { until_s: next })
+    }
+
     /// Re-plans from the boat (`boat` m, `vel` m/s over ground) at vehicle time `now_s` with
     /// `picture`'s traffic and person.
     pub fn replan(&mut self, now_s: f64, boat: Vec2, vel: Vec2, picture: &TrafficPicture) -> &Slot {
         let vessels = picture.vessels(now_s);
-        let person = picture.person(now_s);
-        let aim = match person {
-            Some((p, drift, _)) => {
-                intercept(boat, self.cruise, p, drift).map_or(p, |(_, meet)| meet)
-            }
-            None => self.goal,
-        };
+        let (aim, approach) = self.aim(now_s, boat, picture);
+        self.waits += u64::from(matches!(approach, Approach::Wait { .. }));
+        self.missed += u64::from(
+            matches!(approach, Approach::Wait { .. }) && self.last_approach == Some(Approach::Meet),
+        );
+        self.last_approach = Some(approach);
         let keys = picture.vessel_keys();
         let plan = self.replanner.replan_keyed(boat, vel, aim, &vessels, &keys);
         self.replans += 1;
@@ -437,9 +635,8 @@ impl MovingPilot {
         }
         let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
         let mut ends = plan.reaches_aim;
-        let drifting = person.is_some_and(|(_, d, _)| d[0].hypot(d[1]) > 1e-3);
         let n = points.len();
-        if plan.reaches_aim && drifting && n >= 2 {
+        if plan.reaches_aim && matches!(approach, Approach::Meet | Approach::Chase) && n >= 2 {
             // on straight past the meeting point, while the water is D0 clear
             let (a, b) = (points[n - 2], points[n - 1]);
             let l = (b[0] - a[0]).hypot(b[1] - a[1]);
@@ -466,6 +663,7 @@ impl MovingPilot {
         }
         self.last = Some(Slot {
             aim,
+            approach,
             points,
             clearance,
             ends,
@@ -546,13 +744,21 @@ impl MovingSession {
         })
     }
 
-    /// The goal at bridge time `now`: the person (or the scenario's goal) and how near the
-    /// boat must come to its estimate to be within `tolerance` of where they truly are (the
-    /// tolerance less AIS's error bound, at least the scenario's goal tolerance), m.
+    /// The goal as of the boat's last reported position (at bridge time `now` before one):
+    /// where the person is estimated then (or the scenario's goal, or the operator's target),
+    /// and how near the boat must come to it to count as arrived, m. A fixed goal: within
+    /// `tolerance` (the bridge's arrive radius, as in a static run). A drifting person: within
+    /// the scenario's goal tolerance of where they truly are, i.e. of the estimate less its
+    /// error bound (nothing counts while the bound is larger than the tolerance).
     pub fn goal(&self, now: Duration, tolerance: f64) -> (Vec2, f64) {
-        let t = self.clock.now(now).unwrap_or(0.0);
+        let t = self
+            .clock
+            .last_sample()
+            .or_else(|| self.clock.now(now))
+            .unwrap_or(0.0);
         match self.picture.person(t) {
-            Some((p, _, u)) => (p, (tolerance - u).max(self.goal_tolerance.min(tolerance))),
+            Some((p, v, u)) if v[0].hypot(v[1]) > 1e-3 => (p, self.goal_tolerance - u),
+            Some((p, _, u)) => (p, tolerance - u),
             None => (self.pilot.scenario_goal(), tolerance),
         }
     }
@@ -586,6 +792,9 @@ impl MovingSession {
             blocked: self.pilot.blocked,
             guided_targets: self.targets_sent,
             min_vessel_distance_m: self.min_vessel_distance,
+            person_fixes_s: self.picture.person_fix_times(),
+            waits: self.pilot.waits,
+            missed_meetings: self.pilot.missed,
         }
     }
 }
@@ -610,6 +819,13 @@ pub struct MovingReport {
     /// Least distance from the boat's reported position to a vessel's reported hull (its AIS
     /// radius, no margin), predicted; the bridge's picture, not the truth, m.
     pub min_vessel_distance_m: Option<f64>,
+    /// The vehicle times of the beacon's reports held for the person's estimate and their
+    /// error bounds, s.
+    pub person_fixes_s: Vec<(f64, f64)>,
+    /// Re-plans that waited for the beacon's next report ([`Approach::Wait`]).
+    pub waits: u64,
+    /// Meetings given up for a wait (passed without arriving).
+    pub missed_meetings: u64,
 }
 
 /// The point `dist` m along the polyline `points` (its last point when shorter).
@@ -777,21 +993,73 @@ mod tests {
         let slot = pilot.replan(0.0, [8.0, 30.0], [0.0, 0.0], &p).clone();
         assert!(!pilot.due(0.1));
         assert!(pilot.due(0.2));
-        // the person (52, 18) drifts east at 0.51 m/s: the meeting point is east of them
+        // the person (52, 18) drifts east at 0.51 m/s: the boat heads east of them (to wait
+        // for the beacon's next report where they will be)
         assert!(slot.aim[1] > 18.0 + 5.0, "{:?}", slot.aim);
         assert_eq!(slot.points[0], [8.0, 30.0]);
         let c = pilot.carrot().unwrap();
         let d = (c[0] - 8.0).hypot(c[1] - 30.0);
-        assert!((3.0..=6.05).contains(&d), "{c:?} {d}");
-        let off = rescue_core::guidance::distance_to_polyline(
-            &slot.points,
-            [0.5 * (c[0] + 8.0), 0.5 * (c[1] + 30.0)],
+        let cfg = PictureConfig::default();
+        assert!(d <= cfg.carrot_m + 0.05, "{c:?} {d}");
+        let chord = (1..20)
+            .map(|k| {
+                let s = f64::from(k) / 20.0;
+                rescue_core::guidance::distance_to_polyline(
+                    &slot.points,
+                    [8.0 + s * (c[0] - 8.0), 30.0 + s * (c[1] - 30.0)],
+                )
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            chord <= cfg.chord_m + 0.01 || d <= cfg.min_carrot_m + 0.01,
+            "{chord} {d}"
         );
-        assert!(off <= 0.25 || d <= 3.01, "{off}");
         assert_eq!(along(&[[0.0, 0.0], [1.0, 0.0]], 5.0), Some([1.0, 0.0]));
         assert_eq!(
             along(&[[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]], 3.0),
             Some([2.0, 1.0])
         );
+    }
+
+    #[test]
+    fn the_pilot_waits_for_the_beacons_next_report_then_meets_the_person() {
+        let sc = scenario("moving-harbour-mouth.toml");
+        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
+        h.start(0.0);
+        let mut p = TrafficPicture::new(PictureConfig::default());
+        heard(&mut h, &mut p, std::iter::once(0.0));
+        let pilot = MovingPilot::new(&sc, PictureConfig::default(), None).unwrap();
+        // one report: the meeting (about 58 s on) would rest on a speed on the 0.1-knot grid
+        let (wait, how) = pilot.aim(0.0, [8.0, 30.0], &p);
+        assert_eq!(how, Approach::Wait { until_s: 60.0 });
+        let there = h.person_at(62.0).unwrap();
+        let d = (wait[0] - there[0]).hypot(wait[1] - there[1]);
+        assert!(
+            d < 5.0 + p.person(0.0).unwrap().2 + 1e-9,
+            "{wait:?} vs {there:?}"
+        );
+        assert!(p.person_bound_at(0.0, 58.0).unwrap() > 1.0);
+        // after the report at 60 s the drift is pinned: the bound 5 s on is small
+        heard(&mut h, &mut p, (1..=6100).map(|k| k as f64 * 0.01));
+        let times: Vec<f64> = p.person_fix_times().iter().map(|f| f.0).collect();
+        assert_eq!(times, vec![0.0, 60.0]);
+        let (est, _, bound) = p.person(65.0).unwrap();
+        let truth = h.person_at(65.0).unwrap();
+        let err = (est[0] - truth[0]).hypot(est[1] - truth[1]);
+        assert!(
+            err <= bound && bound < 0.3,
+            "error {err:.3} m, bound {bound:.3} m"
+        );
+        // from the waiting point the boat meets them under way
+        let (meet, how) = pilot.aim(61.0, wait, &p);
+        assert_eq!(how, Approach::Meet);
+        let (e, _, _) = p.person(61.0).unwrap();
+        assert!(
+            (meet[0] - e[0]).hypot(meet[1] - e[1]) < 8.0,
+            "{meet:?} {e:?}"
+        );
+        // the bound the bridge expects at the meeting with a report still to come: smaller
+        // than without it
+        assert!(p.person_bound_at(61.0, 130.0).unwrap() < p.person(130.0).unwrap().2);
     }
 }

@@ -1216,6 +1216,7 @@ impl Session {
         }
         if let Some(m) = self.moving.as_mut() {
             m.clock.sample(now, t.time_s);
+            m.picture.on_sample(t.time_s);
             m.watch(now, [t.x, t.y]);
         }
         let went_back = t.time_s < self.last_vehicle_time - 0.5;

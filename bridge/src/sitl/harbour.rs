@@ -49,7 +49,7 @@ struct Transponder {
 }
 
 /// What the harbour saw of the boat (truth), for the summary.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct HarbourTruth {
     /// Least distance from the boat's centre to any vessel's hull over the run (a lower bound
     /// over each physics step, both moving linearly), m.
@@ -57,6 +57,11 @@ pub struct HarbourTruth {
     /// Least distance from the boat's centre to the person (or, without one, to the scenario's
     /// goal) over the run, m.
     pub min_target_distance: Option<f64>,
+    /// Boat time the scenario's clock started (every transponder reports then; the AIS-SART
+    /// again every [`SART_INTERVAL_S`], to the physics step), s.
+    pub clock_start_s: Option<f64>,
+    /// Boat times of the AIS-SART's reports, s.
+    pub sart_reports_s: Vec<f64>,
 }
 
 /// The moving harbour (see the module docs).
@@ -123,6 +128,7 @@ impl Harbour {
             return;
         }
         self.started = Some(now);
+        self.truth.clock_start_s = Some(now);
         for t in self
             .vessels
             .iter_mut()
@@ -218,7 +224,7 @@ impl Harbour {
 
     /// What the harbour saw so far.
     pub fn truth(&self) -> HarbourTruth {
-        self.truth
+        self.truth.clone()
     }
 
     /// Vessel `k`'s AIS report at boat time `now`, in `frame`.
@@ -306,6 +312,7 @@ impl Harbour {
             if now >= self.sart.next {
                 let r = self.sart_report(now, frame);
                 self.sart.next = now + SART_INTERVAL_S;
+                self.truth.sart_reports_s.push(now);
                 self.sart.last = r.map(|r| (now, r));
                 self.sart.sent = f64::NEG_INFINITY;
             }
