@@ -661,7 +661,7 @@ mod tests {
             let v = [speed * dir.cos(), speed * dir.sin()];
             let truth = |t: f64| [p0[0] + v[0] * t, p0[1] + v[1] * t];
             let mut fixes = Vec::new();
-            for k in 0..3 {
+            for (k, worst_k) in worst.iter_mut().enumerate() {
                 let t = 60.0 * k as f64;
                 let p = truth(t);
                 let r = AisReport {
@@ -699,7 +699,7 @@ mod tests {
                     ratio = ratio.max(err / e.bound_m);
                     checks += 1;
                     if j == 1 || j == 2 {
-                        worst[k][j - 1] = worst[k][j - 1].max(e.bound_m);
+                        worst_k[j - 1] = worst_k[j - 1].max(e.bound_m);
                     }
                 }
             }

@@ -107,6 +107,13 @@ async fn fly(name: &str, control: Control) {
         m.person_fixes_s,
         truth.sart_reports_s,
     );
+    for e in o.events.iter().filter(|e| {
+        e.text.starts_with("waiting")
+            || e.text.starts_with("meeting")
+            || e.text.starts_with("arrived")
+    }) {
+        println!("  {:.1} s: {}", e.t_s, e.text);
+    }
     assert!(r.until_met && r.arrived, "{r:#?}\nevents {:#?}", o.events);
     assert_eq!(s.collision, None, "{:#?}", o.events);
     assert!(

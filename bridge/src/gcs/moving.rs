@@ -512,6 +512,8 @@ pub struct MovingPilot {
     /// Meetings given up for a wait (the boat passed without arriving).
     pub missed: u64,
     last_approach: Option<Approach>,
+    /// What changed in the approach at the last re-plan, said once ([`MovingPilot::news`]).
+    news: Option<String>,
 }
 
 impl MovingPilot {
@@ -548,7 +550,13 @@ impl MovingPilot {
             waits: 0,
             missed: 0,
             last_approach: None,
+            news: None,
         })
+    }
+
+    /// What changed in the approach since it was last asked (a line for the run's events).
+    pub fn news(&mut self) -> Option<String> {
+        self.news.take()
     }
 
     /// The scenario's speed `C`, m/s.
@@ -625,6 +633,24 @@ impl MovingPilot {
         self.missed += u64::from(
             matches!(approach, Approach::Wait { .. }) && self.last_approach == Some(Approach::Meet),
         );
+        let kind = |a: Option<Approach>| a.map(|a| std::mem::discriminant(&a));
+        if kind(self.last_approach) != kind(Some(approach)) {
+            let bound = picture.person(now_s).map_or(0.0, |p| p.2);
+            self.news = Some(match approach {
+                Approach::Wait { until_s } => format!(
+                    "waiting at N {:.1} E {:.1} for the beacon's report due at {until_s:.1} s \
+                     (the person's estimate is good to {bound:.2} m now, too little to meet \
+                     them within {:.2} m)",
+                    aim[0], aim[1], self.goal_tolerance
+                ),
+                Approach::Meet => format!(
+                    "meeting the person at N {:.1} E {:.1} (estimate good to {bound:.2} m)",
+                    aim[0], aim[1]
+                ),
+                Approach::Chase => format!("chasing the person at N {:.1} E {:.1}", aim[0], aim[1]),
+                Approach::Goal => format!("heading for N {:.1} E {:.1}", aim[0], aim[1]),
+            });
+        }
         self.last_approach = Some(approach);
         let keys = picture.vessel_keys();
         let plan = self.replanner.replan_keyed(boat, vel, aim, &vessels, &keys);

@@ -1572,7 +1572,11 @@ impl Session {
         if due {
             m.pilot.replan(vnow, [t.x, t.y], [t.vx, t.vy], &m.picture);
         }
+        let news = m.pilot.news();
         self.report.moving = Some(m.report());
+        if let Some(n) = news {
+            self.event(now, false, n);
+        }
         for g in gone {
             self.event(
                 now,
