@@ -608,8 +608,9 @@ impl MovingPilot {
         let Some(mut next) = picture.person_next_report() else {
             return (meet, Approach::Meet); // the operator's target: no beacon
         };
-        while next < at {
-            next += SART_INTERVAL_S;
+        if next < at {
+            // the first report due at or after the meeting
+            next += ((at - next) / SART_INTERVAL_S).ceil() * SART_INTERVAL_S;
         }
         let t = next + self.cfg.report_wait_s - now_s;
         let there = [p[0] + drift[0] * t, p[1] + drift[1] * t];

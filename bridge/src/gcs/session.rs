@@ -2320,9 +2320,14 @@ mod tests {
         assert!(said
             .iter()
             .any(|e| e.text.contains("(from the ground station)")));
-        // the arrival asks more of an uncertain person: within 2 m less AIS's error bound
+        // a drifting person: within the scenario's goal tolerance (0.5 m, not the bridge's 2 m)
+        // less the estimate's error bound
         let (_, within) = s.goal_now(t);
-        assert!((0.5..2.0).contains(&within), "{within}");
+        let bound = s.moving().unwrap().picture.person(0.0).unwrap().2;
+        assert!(
+            bound > 0.0 && (within - (0.5 - bound)).abs() < 1e-9,
+            "{within}"
+        );
     }
 
     #[test]
