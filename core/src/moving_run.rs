@@ -24,6 +24,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
+use crate::flow::FlowField;
 use crate::moving::{snapshot, MovingConfig, MovingField, Replan, Replanner, Vessel};
 use crate::scenario::Scenario;
 use crate::sim::{SimConfig, SimInputs, SimOutputs, Simulation, SlotRecord};
@@ -183,27 +184,9 @@ impl Pilot {
         let cap = plan.speed.max(0.25 * cruise);
         let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
         let mut ends = plan.reaches_aim;
-        let n = points.len();
-        if plan.reaches_aim && drifting && n >= 2 {
-            let (a, b) = (points[n - 2], points[n - 1]);
-            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
-            let dir = if l > 1e-9 {
-                [(b[0] - a[0]) / l, (b[1] - a[1]) / l]
-            } else {
-                [0.0, 0.0]
-            };
+        if plan.reaches_aim && drifting {
             let ext = 3.0_f64.max(4.0 * sim.schedule().horizon(cruise));
-            for k in 1..=(ext / 0.25).ceil() as usize {
-                let d = (0.25 * k as f64).min(ext);
-                let q = [b[0] + dir[0] * d, b[1] + dir[1] * d];
-                let c = sim.flow().clearance(&crate::Vec3::new(q[0], q[1], 0.0));
-                if c < self.d0 || l <= 1e-9 {
-                    break;
-                }
-                points.push(q);
-                clearance.push(c);
-                ends = false;
-            }
+            ends = !extend_past(&mut points, &mut clearance, sim.flow(), self.d0, ext);
         }
         sim.follow_plan(points, clearance, aim, ends, Some(cap))
     }
@@ -215,6 +198,43 @@ impl Pilot {
             self.replanner.tracked(from + sim.segment());
         }
     }
+}
+
+/// Extends a path that ends at a meeting point with a drifting person straight on past it, up
+/// to `length` m in steps of 0.25 m while the water is `d0` clear of `field`'s static
+/// obstacles (each point's clearance appended to `clearance`), so that the boat meets the
+/// person under way instead of stopping where they were going to be (the next re-plan aims
+/// again). Returns whether it extended the path (not when its last leg has no direction).
+pub fn extend_past(
+    points: &mut Vec<Vec2>,
+    clearance: &mut Vec<f64>,
+    field: &FlowField,
+    d0: f64,
+    length: f64,
+) -> bool {
+    let n = points.len();
+    if n < 2 {
+        return false;
+    }
+    let (a, b) = (points[n - 2], points[n - 1]);
+    let l = (b[0] - a[0]).hypot(b[1] - a[1]);
+    if l <= 1e-9 {
+        return false;
+    }
+    let dir = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+    let mut extended = false;
+    for k in 1..=(length / 0.25).ceil() as usize {
+        let d = (0.25 * k as f64).min(length);
+        let q = [b[0] + dir[0] * d, b[1] + dir[1] * d];
+        let c = field.clearance(&crate::Vec3::new(q[0], q[1], 0.0));
+        if c < d0 {
+            break;
+        }
+        points.push(q);
+        clearance.push(c);
+        extended = true;
+    }
+    extended
 }
 
 /// Least distance over the internal step `a → b` (time, boat position; the boat moving
@@ -536,4 +556,45 @@ fn bounds(sc: &Scenario) -> (Vec2, Vec2) {
         }
     }
     (lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::obstacle::Superquadric;
+    use crate::scenario::PlannerConfig;
+    use crate::Vec3;
+
+    #[test]
+    fn a_path_goes_on_past_the_meeting_point_while_the_water_is_clear() {
+        let cfg = PlannerConfig::default();
+        // a round obstacle of 2 m at (20, 0): the path heads for it along the x axis
+        let wall = Superquadric::sphere(Vec3::new(20.0, 0.0, 0.0), 2.0);
+        let field = FlowField::new(vec![wall], Vec3::new(30.0, 0.0, 0.0), &cfg).unwrap();
+        let (mut pts, mut cl) = (vec![[0.0, 0.0], [5.0, 0.0]], vec![10.0, 10.0]);
+        assert!(extend_past(&mut pts, &mut cl, &field, cfg.d0, 6.0));
+        assert_eq!(pts.len(), 2 + 24);
+        assert_eq!(*pts.last().unwrap(), [11.0, 0.0]);
+        assert_eq!(cl.len(), pts.len());
+        // on towards the obstacle: it stops before D0 of it
+        let (mut pts, mut cl) = (vec![[0.0, 0.0], [10.0, 0.0]], vec![7.0, 7.0]);
+        assert!(extend_past(&mut pts, &mut cl, &field, cfg.d0, 20.0));
+        let end = pts.last().unwrap();
+        assert!(
+            end[0] < 20.0 - 2.0 - cfg.d0 + 1e-9 && end[0] > 17.0,
+            "{end:?}"
+        );
+        assert!(cl.iter().skip(2).all(|&c| c >= cfg.d0));
+        // a last leg without a direction, or a single point: nothing to extend
+        let (mut pts, mut cl) = (vec![[1.0, 1.0], [1.0, 1.0]], vec![5.0, 5.0]);
+        assert!(!extend_past(&mut pts, &mut cl, &field, cfg.d0, 5.0));
+        assert_eq!(pts.len(), 2);
+        assert!(!extend_past(
+            &mut vec![[0.0, 0.0]],
+            &mut vec![1.0],
+            &field,
+            cfg.d0,
+            5.0
+        ));
+    }
 }

@@ -13,8 +13,11 @@
 //! report (an older or equal report time) changes nothing. A track whose newest report is older
 //! than [`PictureConfig::stale_intervals`] of its class A reporting interval is dropped (35 s
 //! for a vessel under way at these speeds, 10.5 min for one moored, 3.5 min for an AIS-SART).
-//! An AIS-SART (MMSI `970xxyyyy` or status 14) is the person: the target, drifting at its
-//! reported course and speed. A ground station can set the target instead
+//! An AIS-SART (MMSI `970xxyyyy` or status 14) is the person: the target, estimated from its
+//! newest reports ([`crate::ais::drift_estimate`]: the tightest constant drift through every
+//! report within AIS's grids, with a stated error bound; each report timed between the vehicle
+//! stamps of the position samples heard before and after it, [`TrafficPicture::on_sample`]).
+//! A ground station can set the target instead
 //! ([`TrafficPicture::set_operator_target`]: SET_POSITION_TARGET_GLOBAL_INT or DO_REPOSITION
 //! addressed to the bridge's component); the operator's target then wins over the beacon.
 //!
@@ -22,7 +25,10 @@
 //! 0.2 s) the core's [`Replanner`] plans a space-time streamline from the boat towards the aim
 //! (the intercept point with the drifting person at the scenario's speed, or where a fixed
 //! target is, or the scenario's goal) among the predicted vessels; the path goes on straight
-//! past a meeting point with a drifting person (the boat meets them under way). In thruster
+//! past a meeting point with a drifting person (the boat meets them under way,
+//! [`extend_past`]) where the estimate's bound predicted for the meeting leaves room within the
+//! goal tolerance, else the boat waits for the beacon's next report ([`MovingPilot::aim`]). In
+//! thruster
 //! control the path is handed to the vehicle-independent [`TrackController`]
 //! ([`TrackController::follow_path`]); in mission control the vehicle is steered in GUIDED with
 //! a position [`PictureConfig::carrot_m`] ahead along the path (beyond the autopilot's
@@ -33,6 +39,7 @@ use std::time::Duration;
 use mavlink::dialects::ardupilotmega::AIS_VESSEL_DATA;
 use rescue_core::guidance::distance_to_polyline;
 use rescue_core::moving::{round_vessel, MovingConfig, MovingField, Replan, Replanner, Vessel};
+use rescue_core::moving_run::extend_past;
 use rescue_core::scenario::Scenario;
 use rescue_core::traffic::{intercept, Vec2};
 
@@ -42,6 +49,9 @@ use crate::ais::{
     DriftFix, KNOT, SART_INTERVAL_S,
 };
 use crate::geo::LocalFrame;
+
+/// How far the path goes on straight past a meeting point with a drifting person, m.
+pub const EXTEND_PAST_M: f64 = 10.0;
 
 /// Settings of the bridge's traffic picture and moving pilot.
 #[derive(Clone, Debug, PartialEq)]
@@ -634,8 +644,7 @@ impl MovingPilot {
         self.missed += u64::from(
             matches!(approach, Approach::Wait { .. }) && self.last_approach == Some(Approach::Meet),
         );
-        let kind = |a: Option<Approach>| a.map(|a| std::mem::discriminant(&a));
-        if kind(self.last_approach) != kind(Some(approach)) {
+        if self.last_approach != Some(approach) {
             let bound = picture.person(now_s).map_or(0.0, |p| p.2);
             self.news = Some(match approach {
                 Approach::Wait { until_s } => format!(
@@ -662,26 +671,10 @@ impl MovingPilot {
         }
         let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
         let mut ends = plan.reaches_aim;
-        let n = points.len();
-        if plan.reaches_aim && matches!(approach, Approach::Meet | Approach::Chase) && n >= 2 {
+        if plan.reaches_aim && matches!(approach, Approach::Meet | Approach::Chase) {
             // on straight past the meeting point, while the water is D0 clear
-            let (a, b) = (points[n - 2], points[n - 1]);
-            let l = (b[0] - a[0]).hypot(b[1] - a[1]);
-            if l > 1e-9 {
-                let dir = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
-                let field = self.replanner.field().fixed();
-                for k in 1..=20 {
-                    let d = 0.5 * k as f64;
-                    let q = [b[0] + dir[0] * d, b[1] + dir[1] * d];
-                    let c = field.clearance(&rescue_core::Vec3::new(q[0], q[1], 0.0));
-                    if c < self.d0 {
-                        break;
-                    }
-                    points.push(q);
-                    clearance.push(c);
-                    ends = false;
-                }
-            }
+            let field = self.replanner.field().fixed();
+            ends = !extend_past(&mut points, &mut clearance, field, self.d0, EXTEND_PAST_M);
         }
         self.last_s = Some(now_s);
         if let Some(tc) = self.track.as_mut() {
