@@ -180,6 +180,8 @@ struct Streamline<'a> {
     /// The nearest the streamline has come to the goal, m.
     best_goal: f64,
     near: Vec<usize>,
+    /// Where the last step went nowhere, and its target.
+    stuck: Option<(Vec3, Vec3)>,
 }
 
 impl<'a> Streamline<'a> {
@@ -188,7 +190,11 @@ impl<'a> Streamline<'a> {
             field,
             goal: field.goal(),
             p: start,
-            points: vec![start],
+            points: {
+                let mut v = Vec::with_capacity(256);
+                v.push(start);
+                v
+            },
             memo: FlowMemo::default(),
             sample: FlowSample::default(),
             step: StepControl::default(),
@@ -200,6 +206,7 @@ impl<'a> Streamline<'a> {
             locals: 0,
             best_goal: (field.goal() - start).norm(),
             near: Vec::new(),
+            stuck: None,
         }
     }
 
@@ -212,14 +219,21 @@ impl<'a> Streamline<'a> {
                 return None;
             }
             let target = self.target();
-            self.field
-                .sample_towards(&self.p, &target, &mut self.memo, &mut self.sample);
+            // The last step went nowhere from here towards the same target: the field (whose
+            // memory settled in that sample) would repeat it, and the progress watch would
+            // count it until caught. Caught now.
+            let stuck = self.stuck == Some((self.p, target));
+            self.stuck = None;
+            if !stuck {
+                self.field
+                    .sample_towards(&self.p, &target, &mut self.memo, &mut self.sample);
+            }
             let v = band_guard(self.field, &self.sample);
             if !v.iter().all(|c| c.is_finite()) {
                 return Some(stall(self.p, "non-finite velocity"));
             }
             let dtarget = (target - self.p).norm();
-            if self.progress.caught(v.norm() / cfg.speed, cfg.d0) {
+            if stuck || self.progress.caught(v.norm() / cfg.speed, cfg.d0) {
                 if let Err(s) = self.escape() {
                     return Some(s);
                 }
@@ -227,12 +241,16 @@ impl<'a> Streamline<'a> {
             }
             let Some(dir) = v.try_normalize(1e-12) else {
                 self.progress.update(dtarget, 0.0);
+                self.stuck = Some((self.p, target));
                 continue;
             };
             let len = self
                 .step
                 .length(self.field, &self.sample, &dir, dtarget.min(dgoal));
             let len = self.certify(&dir, len);
+            if len == 0.0 {
+                self.stuck = Some((self.p, target));
+            }
             self.advance(dir, len);
             self.progress.update((target - self.p).norm(), len);
         }
@@ -269,27 +287,21 @@ impl<'a> Streamline<'a> {
             self.sample.far_bound = far;
         }
         let mut len = len.min(field.safe_step(&self.sample, dir));
-        // No obstacle is nearer than this: a shorter step cannot end inside one.
-        let clear = self
-            .sample
-            .contributions
-            .iter()
-            .filter_map(|c| c.distance)
-            .fold(self.sample.far_bound, f64::min);
-        if len < clear {
-            return len;
-        }
-        let near = &mut self.near;
-        let mut inside = |x: &Vec3| {
-            field.obstacles_near(x, 0.0, near);
-            near.iter().any(|&k| {
-                let q = &field.obstacles()[k];
+        // The step is shorter than the bound on every obstacle without an exact distance
+        // (`far_bound`, which `safe_step` keeps it below): only an obstacle whose exact
+        // distance is no more than the step can hold its end.
+        let sample = &self.sample;
+        let inside = |x: &Vec3, len: f64| {
+            sample.contributions.iter().any(|c| {
+                let q = &field.obstacles()[c.index];
                 // Bounding-sphere test first: F is only evaluated where it can be < 1.
-                (x - q.center).norm_squared() < q.bounding_radius().powi(2) && q.value(x) < 1.0
+                c.distance.is_some_and(|d| d <= len)
+                    && (x - q.center).norm_squared() < q.bounding_radius().powi(2)
+                    && q.value(x) < 1.0
             })
         };
         for _ in 0..40 {
-            if !inside(&field.project(self.p + dir * len)) {
+            if !inside(&field.project(self.p + dir * len), len) {
                 return len;
             }
             len *= 0.5;
@@ -587,20 +599,21 @@ pub fn resample(points: &[Vec3], spacing: f64) -> Vec<Vec3> {
     if spacing <= 0.0 || points.len() < 2 {
         return points.to_vec();
     }
-    let pieces: f64 = points
+    // Each segment's number of pieces, then the pieces (the points k/n of the way along).
+    let pieces: Vec<usize> = points
         .windows(2)
-        .map(|w| ((w[1] - w[0]).norm() / spacing).ceil())
-        .sum();
-    let mut out = Vec::with_capacity(pieces as usize + 1);
+        .map(|w| ((w[1] - w[0]).norm() / spacing).ceil() as usize)
+        .collect();
+    let mut out = Vec::with_capacity(pieces.iter().sum::<usize>() + 1);
     out.push(points[0]);
-    for w in points.windows(2) {
-        let len = (w[1] - w[0]).norm();
-        if len == 0.0 {
+    for (w, &n) in points.windows(2).zip(&pieces) {
+        if n == 0 {
             continue;
         }
-        let n = (len / spacing).ceil().max(1.0) as usize;
+        let d = w[1] - w[0];
+        let step = 1.0 / n as f64;
         for k in 1..n {
-            out.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
+            out.push(w[0] + d * (k as f64 * step));
         }
         out.push(w[1]);
     }
