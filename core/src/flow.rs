@@ -189,6 +189,8 @@ struct ObstacleGrid {
     ny: usize,
     /// The largest bounding radius, m.
     reach: f64,
+    /// The box of every obstacle's bounding circle (lower, upper corner), m.
+    extent: [[f64; 2]; 2],
     start: Vec<u32>,
     items: Vec<u32>,
 }
@@ -218,6 +220,10 @@ impl ObstacleGrid {
             nx,
             ny,
             reach,
+            extent: [
+                [lo[0] - reach, lo[1] - reach],
+                [hi[0] + reach, hi[1] + reach],
+            ],
             start: vec![0; nx * ny + 1],
             items: vec![0; obstacles.len()],
         };
@@ -361,6 +367,12 @@ impl FlowField {
         } else {
             let _ = self.grid.query(p, r, out);
         }
+    }
+
+    /// The box (lower, upper corner, m) holding every obstacle's bounding circle, from the
+    /// spatial index; `None` where there is none.
+    pub fn index_extent(&self) -> Option<([f64; 2], [f64; 2])> {
+        (!self.grid.is_empty()).then(|| (self.grid.extent[0], self.grid.extent[1]))
     }
 
     /// Whether [`FlowField::obstacles_near`] answers from a spatial index (culling on, more

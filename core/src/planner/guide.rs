@@ -63,6 +63,8 @@ pub(crate) enum Search {
 pub(crate) struct GuideGrid<'a> {
     field: &'a FlowField,
     cell: f64,
+    /// `1 / cell`.
+    inv_cell: f64,
     origin: [f64; 2],
     nx: usize,
     ny: usize,
@@ -172,12 +174,18 @@ impl<'a> GuideGrid<'a> {
                 hi[i] = hi[i].max(b[i]);
             }
         };
-        for w in (0..n).filter_map(|k| field.waterline(k)) {
-            let r = [w.axes[0] + d0, w.axes[1] + d0];
-            widen(
-                [w.center[0] - r[0], w.center[1] - r[1]],
-                [w.center[0] + r[0], w.center[1] + r[1]],
-            );
+        match field.index_extent() {
+            // The index's box of every bounding circle holds every waterline's box.
+            Some((a, b)) => widen([a[0] - d0, a[1] - d0], [b[0] + d0, b[1] + d0]),
+            None => {
+                for w in (0..n).filter_map(|k| field.waterline(k)) {
+                    let r = [w.axes[0] + d0, w.axes[1] + d0];
+                    widen(
+                        [w.center[0] - r[0], w.center[1] - r[1]],
+                        [w.center[0] + r[0], w.center[1] + r[1]],
+                    );
+                }
+            }
         }
         for p in include {
             widen([p.x, p.y], [p.x, p.y]);
@@ -195,6 +203,7 @@ impl<'a> GuideGrid<'a> {
         Self {
             field,
             cell,
+            inv_cell: 1.0 / cell,
             origin,
             nx,
             ny,
@@ -251,10 +260,25 @@ impl<'a> GuideGrid<'a> {
                 self.origin[1] + ((j & !7) as f64 + 3.5) * self.cell,
                 0.0,
             );
+            let half = 3.5 * self.cell;
             self.field
-                .obstacles_near(&centre, 3.5 * self.cell + self.d0, &mut self.near);
-            self.lists
-                .push(self.near.iter().map(|&k| k as u32).collect());
+                .obstacles_near(&centre, half + self.d0, &mut self.near);
+            // Only those whose grown waterline box meets the box of the tile's nodes.
+            let field = self.field;
+            let d0 = self.d0;
+            let meets = |k: usize| {
+                field.waterline(k).is_some_and(|w| {
+                    (w.center[0] - centre.x).abs() < w.axes[0] + d0 + half
+                        && (w.center[1] - centre.y).abs() < w.axes[1] + d0 + half
+                })
+            };
+            self.lists.push(
+                self.near
+                    .iter()
+                    .filter(|&&k| meets(k))
+                    .map(|&k| k as u32)
+                    .collect(),
+            );
             self.tile_lists[t] = self.lists.len() as u32;
         }
         self.tile_lists[t] as usize - 1
@@ -400,9 +424,29 @@ impl<'a> GuideGrid<'a> {
         // Node (i + di, j + dj) is n + di·row + dj.
         let row = 1usize << self.shift;
         let id = |s: usize| (n + (s / 3) * row + s % 3) - row - 1;
+        // The nine states, read from the node's tile at once where the 3 × 3 block lies in
+        // it; unknown ones classified.
+        let mut state = [UNKNOWN; 9];
+        let (ti, tj) = (i & 7, j & 7);
+        match self.state.tile(n) {
+            Some(tile) if (1..7).contains(&ti) && (1..7).contains(&tj) => {
+                for (s, v) in state.iter_mut().enumerate() {
+                    *v = tile[((ti + s / 3 - 1) << 3) | (tj + s % 3 - 1)];
+                }
+            }
+            _ => {
+                for (s, v) in state.iter_mut().enumerate() {
+                    *v = self.state.get(id(s));
+                }
+            }
+        }
         let mut side = [false; 9];
         for (s, f) in side.iter_mut().enumerate() {
-            *f = s == 4 || self.free(id(s));
+            *f = s == 4
+                || match state[s] {
+                    UNKNOWN => self.classify(id(s)),
+                    v => v == FREE,
+                };
         }
         let mut k = 0;
         // Edge moves first, then the diagonals whose two edge nodes are free (no corner
@@ -517,7 +561,7 @@ impl<'a> GuideGrid<'a> {
         for _ in 0..budget {
             let n = side.pop()?;
             let q = self.position(n);
-            let (dx, dy) = ((q[0] - to.x) / self.cell, (q[1] - to.y) / self.cell);
+            let (dx, dy) = ((q[0] - to.x) * self.inv_cell, (q[1] - to.y) * self.inv_cell);
             if dx * dx + dy * dy < near {
                 let mut nodes = vec![n];
                 while let Some(m) = side.parent(*nodes.last().expect("non-empty")) {
@@ -547,8 +591,8 @@ impl<'a> GuideGrid<'a> {
     /// Octile distance in cells from node `n` to `p`.
     fn heuristic(&self, n: usize, p: &Vec3) -> f64 {
         let q = self.position(n);
-        let dx = ((q[0] - p.x) / self.cell).abs();
-        let dy = ((q[1] - p.y) / self.cell).abs();
+        let dx = ((q[0] - p.x) * self.inv_cell).abs();
+        let dy = ((q[1] - p.y) * self.inv_cell).abs();
         dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy)
     }
 
@@ -751,6 +795,15 @@ impl<T: Copy> Tiled<T> {
             ((i >> 3) << self.col_shift) | (j >> 3),
             ((i & 7) << 3) | (j & 7),
         )
+    }
+
+    /// The tile holding node `n`, if it was written.
+    #[inline]
+    fn tile(&self, n: usize) -> Option<&[T; 64]> {
+        match self.index[self.at(n).0] {
+            0 => None,
+            s => Some(&self.tiles[s as usize - 1]),
+        }
     }
 
     fn get(&self, n: usize) -> T {

@@ -610,11 +610,9 @@ pub fn resample(points: &[Vec3], spacing: f64) -> Vec<Vec3> {
         if n == 0 {
             continue;
         }
-        let d = w[1] - w[0];
+        let (a, d) = (w[0], w[1] - w[0]);
         let step = 1.0 / n as f64;
-        for k in 1..n {
-            out.push(w[0] + d * (k as f64 * step));
-        }
+        out.extend((1..n).map(|k| a + d * (k as f64 * step)));
         out.push(w[1]);
     }
     out
