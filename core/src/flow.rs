@@ -142,8 +142,6 @@ pub struct FlowSample {
     /// Every obstacle within this distance of the point was looked at (m): those not among
     /// the contributions count in `far_bound`.
     looked: f64,
-    /// Scratch: the indices the spatial index returned (kept to reuse its buffer).
-    near: Vec<usize>,
 }
 
 impl Default for FlowSample {
@@ -156,7 +154,6 @@ impl Default for FlowSample {
             clearance_bound: f64::INFINITY,
             far_bound: f64::INFINITY,
             looked: f64::INFINITY,
-            near: Vec::new(),
         }
     }
 }
@@ -269,20 +266,24 @@ impl ObstacleGrid {
 
     /// Indices (each once, in cell order) of the obstacles whose bounding circle may meet the
     /// box `[p - r, p + r]`; returns the radius (at least `r`) within which every obstacle's
-    /// bounding circle that meets it was returned: the cells read span the box and more, and
-    /// an obstacle not returned has its centre outside them (or the grid holds no centre
-    /// beyond them).
+    /// bounding circle that meets it was returned ([`ObstacleGrid::span`]).
     fn query(&self, p: &Vec3, r: f64, out: &mut Vec<usize>) -> f64 {
         out.clear();
+        let (cells, covered) = self.span(p, r);
+        self.for_each_in(cells, |k| out.push(k));
+        covered
+    }
+
+    /// The cells `[x0, x1] × [y0, y1]` a query of radius `r` at `p` reads, and the radius (at
+    /// least `r`) within which every obstacle's bounding circle lies in them: the cells read
+    /// span the box `[p - r, p + r]` widened by the largest bounding radius and more, and an
+    /// obstacle not in them has its centre outside them (or the grid holds no centre beyond
+    /// them).
+    #[inline]
+    fn span(&self, p: &Vec3, r: f64) -> ([usize; 4], f64) {
         let w = r + self.reach;
         let (x0, x1) = (self.index(p.x - w, 0), self.index(p.x + w, 0));
         let (y0, y1) = (self.index(p.y - w, 1), self.index(p.y + w, 1));
-        for ix in x0..=x1 {
-            let row = ix * self.ny;
-            let cells =
-                &self.items[self.start[row + y0] as usize..self.start[row + y1 + 1] as usize];
-            out.extend(cells.iter().map(|&k| k as usize));
-        }
         // The distance from p to the nearest side of the cells read that has centres beyond
         // it, less the largest bounding radius.
         let side = |lo: usize, hi: usize, n: usize, v: f64, o: f64| {
@@ -305,7 +306,20 @@ impl ObstacleGrid {
             p.y,
             self.origin[1],
         ));
-        (gap - self.reach).max(r)
+        ([x0, x1, y0, y1], (gap - self.reach).max(r))
+    }
+
+    /// Calls `f` with every obstacle listed in the cells `[x0, x1, y0, y1]` (each once).
+    #[inline]
+    fn for_each_in(&self, [x0, x1, y0, y1]: [usize; 4], mut f: impl FnMut(usize)) {
+        for ix in x0..=x1 {
+            let row = ix * self.ny;
+            let cells =
+                &self.items[self.start[row + y0] as usize..self.start[row + y1 + 1] as usize];
+            for &k in cells {
+                f(k as usize);
+            }
+        }
     }
 }
 
@@ -476,9 +490,8 @@ impl FlowField {
             to_target * (self.cfg.speed / dg)
         };
         let mut contributions = std::mem::take(&mut out.contributions);
-        let mut near = std::mem::take(&mut out.near);
         let (clearance_bound, far_bound, looked) =
-            self.contributions_at(&p, &vt, dg, memo, &mut near, &mut contributions);
+            self.contributions_at(&p, &vt, dg, memo, &mut contributions);
         normalised_weights(&mut contributions);
         *out = FlowSample {
             point: p,
@@ -488,7 +501,6 @@ impl FlowField {
             clearance_bound,
             far_bound,
             looked,
-            near,
         };
     }
 
@@ -501,7 +513,6 @@ impl FlowField {
         vt: &Vec3,
         dg: f64,
         memo: &mut FlowMemo,
-        near: &mut Vec<usize>,
         contributions: &mut Vec<Contribution>,
     ) -> (f64, f64, f64) {
         contributions.clear();
@@ -510,16 +521,17 @@ impl FlowField {
         let mut looked = f64::INFINITY;
         let indexed = match self.options.cull_radius {
             Some(r) if !self.grid.is_empty() => {
-                // Obstacles not returned are farther than the radius the query covered (at
+                // Obstacles not read are farther than the radius the cells read cover (at
                 // least r): it bounds their clearance.
-                looked = self.grid.query(p, r, near);
+                let (cells, covered) = self.grid.span(p, r);
+                looked = covered;
                 clearance_bound = looked;
                 far_bound = looked;
-                true
+                Some(cells)
             }
-            _ => false,
+            _ => None,
         };
-        let mut visit = |k: usize| {
+        let visit = |k: usize| {
             let q = &self.obstacles[k];
             let centre_gap = (self.project(q.center) - p).norm() - self.bounds[k];
             if let Some(r) = self.options.cull_radius {
@@ -540,10 +552,9 @@ impl FlowField {
                 far_bound = far_bound.min(centre_gap.max(0.0));
             }
         };
-        if indexed {
-            near.iter().for_each(|&k| visit(k));
-        } else {
-            (0..self.obstacles.len()).for_each(visit);
+        match indexed {
+            Some(cells) => self.grid.for_each_in(cells, visit),
+            None => (0..self.obstacles.len()).for_each(visit),
         }
         (clearance_bound, far_bound, looked)
     }
