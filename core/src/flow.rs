@@ -572,21 +572,26 @@ impl FlowField {
             return sample.far_bound;
         }
         let p = &sample.point;
-        let mut far = if self.grid.is_empty() {
-            self.obstacles_near(p, r, near);
-            r
-        } else {
-            self.grid.query(p, r, near)
-        };
-        for &k in near.iter() {
+        let gap = |k: usize| {
             let exact = sample
                 .contributions
                 .iter()
                 .any(|c| c.index == k && c.distance.is_some());
-            if !exact {
-                far = far.min((self.project(self.obstacles[k].center) - p).norm() - self.bounds[k]);
+            if exact {
+                f64::INFINITY
+            } else {
+                (self.project(self.obstacles[k].center) - p).norm() - self.bounds[k]
             }
-        }
+        };
+        let far = if self.grid.is_empty() {
+            self.obstacles_near(p, r, near);
+            near.iter().map(|&k| gap(k)).fold(r, f64::min)
+        } else {
+            let (cells, covered) = self.grid.span(p, r);
+            let mut far = covered;
+            self.grid.for_each_in(cells, |k| far = far.min(gap(k)));
+            far
+        };
         far.max(sample.far_bound)
     }
 
