@@ -721,7 +721,8 @@ impl Session {
         if ardupilot {
             // how its waypoint navigation cuts corners (gcs::corner): asked by name, an
             // unknown name gets no answer
-            for name in WpNav::PARAMS {
+            // and the RC dead zones its RC override goes through
+            for name in WpNav::PARAMS.into_iter().chain(["RC1_DZ", "RC3_DZ"]) {
                 if !self.view.params.contains_key(name) {
                     out.push(MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
                         param_index: -1,
@@ -1052,12 +1053,35 @@ impl Session {
         let (sys, comp) = self.target();
         let msg = match self.resolved_output() {
             ThrusterOutput::RcOverride => {
-                // 1500 ± 400 µs, the usual RC range (1100-1900)
-                let pwm = |f: f64| (1500.0 + 400.0 * f.clamp(-1.0, 1.0)).round() as u16;
+                // 1500 ± 400 µs, the usual RC range (1100-1900), outside an ArduPilot's dead
+                // zone about 1500 (RCn_DZ, read; Rover's default 30 µs on steering and
+                // throttle): it maps 1500 + dz .. 1900 onto 0 .. 1, so a command f ≠ 0 is
+                // sent as 1500 ± (dz + |f| (400 - dz)) and not lost in the dead zone
+                let ardupilot = self.has_home_slot();
+                let dz = |n: &str| {
+                    if ardupilot {
+                        self.view
+                            .params
+                            .get(n)
+                            .copied()
+                            .unwrap_or(30.0)
+                            .clamp(0.0, 399.0)
+                    } else {
+                        0.0
+                    }
+                };
+                let pwm = |f: f64, dz: f64| {
+                    let f = f.clamp(-1.0, 1.0);
+                    if f.abs() < 1e-4 {
+                        1500
+                    } else {
+                        (1500.0 + f.signum() * (dz + f.abs() * (400.0 - dz))).round() as u16
+                    }
+                };
                 MavMessage::RC_CHANNELS_OVERRIDE(RC_CHANNELS_OVERRIDE_DATA {
-                    chan1_raw: pwm(c.yaw),
+                    chan1_raw: pwm(c.yaw, dz("RC1_DZ")),
                     chan2_raw: u16::MAX, // UINT16_MAX: leave this channel alone
-                    chan3_raw: pwm(c.surge),
+                    chan3_raw: pwm(c.surge, dz("RC3_DZ")),
                     chan4_raw: u16::MAX,
                     chan5_raw: u16::MAX,
                     chan6_raw: u16::MAX,
@@ -2562,7 +2586,9 @@ mod tests {
                     other => panic!("unexpected {other:?} for {autopilot:?}"),
                 })
                 .collect();
-            let want = if rc { (1400, 1700) } else { (500, 0) };
+            // surge 0.5, yaw -0.25; on ArduPilot outside its 30 µs RC dead zone (its default:
+            // the fake vehicle sends no RCn_DZ): 1500 ± (30 + |f| 370)
+            let want = if rc { (1378, 1715) } else { (500, 0) };
             assert!(driven.contains(&want), "{autopilot:?}: {driven:?}");
             let last = *driven.last().unwrap();
             let zero = if rc { (1500, 1500) } else { (0, 0) };

@@ -116,6 +116,8 @@ impl ParamTable {
             p("TURN_MAX_G", F32, 0.6, 0.1, 10.0),
             p("PILOT_STEER_TYPE", I8, 0.0, 0.0, 3.0),
             p("RC_OVERRIDE_TIME", F32, rc_override_s, -1.0, 120.0),
+            p("RC1_DZ", I16, 30.0, 0.0, 200.0),
+            p("RC3_DZ", I16, 30.0, 0.0, 200.0),
             p("MIS_OPTIONS", I16, 0.0, 0.0, 32767.0),
             p("MIS_RESTART", I8, 0.0, 0.0, 1.0),
             p("MIS_DONE_BEHAVE", I8, 0.0, 0.0, 3.0),

@@ -317,8 +317,16 @@ struct BootState {
 }
 
 /// PWM (µs) → [-1, 1] about 1500 over ±400.
-fn pwm_to_unit(pwm: u16) -> f64 {
-    ((f64::from(pwm) - 1500.0) / 400.0).clamp(-1.0, 1.0)
+/// An RC pulse (1100-1900 µs about 1500) as -1..1 with ArduPilot's dead zone `dz` µs about the
+/// trim (`RCn_DZ`, 30 on Rover's steering and throttle): `RC_Channel::pwm_to_angle_dz` maps
+/// `trim + dz .. max` onto `0 .. 1`, and a pulse within `dz` of the trim to 0.
+fn pwm_to_unit(pwm: u16, dz: f64) -> f64 {
+    let d = f64::from(pwm) - 1500.0;
+    let dz = dz.clamp(0.0, 399.0);
+    if d.abs() <= dz {
+        return 0.0;
+    }
+    (d.signum() * (d.abs() - dz) / (400.0 - dz)).clamp(-1.0, 1.0)
 }
 
 /// The custom mode number of DO_SET_MODE's param1 (base mode) and param2 (custom mode): the
@@ -709,15 +717,16 @@ impl Vehicle {
     fn rc_override(&mut self, now_wall: Duration, ch1: u16, ch3: u16) {
         // 0 releases the channel, 65535 (and 0 in MAVLink 1's meaning) leaves it unchanged
         let prev = self.rc.map(|t| t.value).unwrap_or((0.0, 0.0));
+        let dz = |n: &str| self.params.value(n).unwrap_or(0.0);
         let steer = match ch1 {
             0 => 0.0,
             u16::MAX => prev.0,
-            p => pwm_to_unit(p),
+            p => pwm_to_unit(p, dz("RC1_DZ")),
         };
         let throttle = match ch3 {
             0 => 0.0,
             u16::MAX => prev.1,
-            p => pwm_to_unit(p),
+            p => pwm_to_unit(p, dz("RC3_DZ")),
         };
         if ch1 == 0 && ch3 == 0 {
             self.rc = None;
