@@ -1284,6 +1284,7 @@ impl Session {
         }
         if let Some(m) = self.moving.as_mut() {
             m.clock.sample(now, t.time_s);
+            m.picture.on_sample(t.time_s);
             m.watch(now, [t.x, t.y]);
         }
         let went_back = t.time_s < self.last_vehicle_time - 0.5;
@@ -1639,7 +1640,11 @@ impl Session {
         if due {
             m.pilot.replan(vnow, [t.x, t.y], [t.vx, t.vy], &m.picture);
         }
+        let news = m.pilot.news();
         self.report.moving = Some(m.report());
+        if let Some(n) = news {
+            self.event(now, false, n);
+        }
         for g in gone {
             self.event(
                 now,
@@ -2383,9 +2388,14 @@ mod tests {
         assert!(said
             .iter()
             .any(|e| e.text.contains("(from the ground station)")));
-        // the arrival asks more of an uncertain person: within 2 m less AIS's error bound
+        // a drifting person: within the scenario's goal tolerance (0.5 m, not the bridge's 2 m)
+        // less the estimate's error bound
         let (_, within) = s.goal_now(t);
-        assert!((0.5..2.0).contains(&within), "{within}");
+        let bound = s.moving().unwrap().picture.person(0.0).unwrap().2;
+        assert!(
+            bound > 0.0 && (within - (0.5 - bound)).abs() < 1e-9,
+            "{within}"
+        );
     }
 
     #[test]
