@@ -10,10 +10,10 @@ use std::time::Duration;
 use libfuzzer_sys::fuzz_target;
 use mavlink::MavHeader;
 use rescue_bridge::gcs::mission::{home_item, waypoint_item};
+use rescue_bridge::gcs::moving::{MovingSession, PictureConfig};
 use rescue_bridge::gcs::session::{
     Control, MissionPlan, MissionSource, Session, SessionConfig, Until,
 };
-use rescue_bridge::gcs::moving::{MovingSession, PictureConfig};
 use rescue_bridge::gcs::track::{ResponseMap, TrackController};
 use rescue_bridge::geo::Geodetic;
 use rescue_core::scenario::Scenario;
@@ -77,13 +77,19 @@ fuzz_target!(|data: &[u8]| {
         now += Duration::from_millis(u64::from(input.byte()) * 20);
         let operator = s.operator_in_control();
         let out = s.on_tick(now);
-        // telemetry requests may go on while the operator has control; nothing else
-        let out: Vec<_> = out
-            .into_iter()
-            .filter(|m| !matches!(m, mavlink::dialects::ardupilotmega::MavMessage::COMMAND_LONG(c)
-                if c.command == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
-                    || c.command == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_REQUEST_MESSAGE))
-            .collect();
+        // telemetry and parameter reads may go on while the operator has control (they change
+        // nothing on the vehicle); nothing else
+        let out: Vec<_> =
+            out.into_iter()
+                .filter(|m| match m {
+                    mavlink::dialects::ardupilotmega::MavMessage::COMMAND_LONG(c) => !(c.command
+                        == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
+                        || c.command
+                            == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_REQUEST_MESSAGE),
+                    mavlink::dialects::ardupilotmega::MavMessage::PARAM_REQUEST_READ(_) => false,
+                    _ => true,
+                })
+                .collect();
         if operator && !s.finished() {
             assert!(
                 out.is_empty(),
