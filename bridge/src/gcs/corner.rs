@@ -228,6 +228,9 @@ impl Profile {
     }
 }
 
+/// The longest leg profile [`blend`] samples, s (30,000 samples of 0.01 s).
+const MAX_PROFILE_S: f64 = 300.0;
+
 /// The blended target path ArduPilot flies round the corner `b` between the legs `a → b`
 /// (speed `v_in`) and `b → c` (speed `v_out`), every 0.05 s of the blend; empty when it does
 /// not blend there (it then flies to `b` and turns). The last point is where the target is back
@@ -244,6 +247,13 @@ pub fn blend(
     let d2 = [c[0] - b[0], c[1] - b[1]];
     let (l1, l2) = (d1[0].hypot(d1[1]), d2[0].hypot(d2[1]));
     if l1 < 1e-6 || l2 < 1e-6 || v_in <= 0.0 || v_out <= 0.0 {
+        return Vec::new();
+    }
+    // A leg whose speed profile would last longer than MAX_PROFILE_S is not blended (flown to
+    // the corner, then turned): it bounds the profile's samples for a mission of any extent
+    // (an upload from anywhere on the globe, a speed near zero). NaN lands here too.
+    let lasts = |l: f64, v: f64| l / v + 2.0 * Profile::ramp_time(v, nav.accel, nav.jerk);
+    if !(lasts(l1, v_in) <= MAX_PROFILE_S && lasts(l2, v_out) <= MAX_PROFILE_S) {
         return Vec::new();
     }
     let u1 = [d1[0] / l1, d1[1] / l1];
@@ -435,6 +445,20 @@ mod tests {
             (m.speed, m.corner_radius(), m.accel, m.jerk),
             (5.0, 3.0, 1.5, 1.5)
         );
+    }
+
+    #[test]
+    fn a_leg_across_the_globe_or_at_a_crawl_is_not_blended() {
+        // found by the `vehicle` fuzz target: a 3000 km leg once sampled 2 GB of profile
+        let nav = WpNav::ardupilot_default();
+        let far = blend(&nav, [0.0, 0.0], [3.0e6, 0.0], [3.0e6, 10.0], 1.0, 1.0);
+        assert!(far.is_empty());
+        let slow = blend(&nav, [0.0, 0.0], [10.0, 0.0], [10.0, 10.0], 1e-6, 1.0);
+        assert!(slow.is_empty());
+        let nan = blend(&nav, [0.0, 0.0], [10.0, 0.0], [10.0, 10.0], f64::NAN, 1.0);
+        assert!(nan.is_empty());
+        // a harbour corner still blends
+        assert!(!blend(&nav, [0.0, 0.0], [10.0, 0.0], [10.0, 10.0], 1.0, 1.0).is_empty());
     }
 
     #[test]
