@@ -156,6 +156,9 @@ pub fn snapshot(traffic: &[Traffic], t: f64, frozen: bool) -> Vec<Vessel> {
         .collect()
 }
 
+/// The farthest aim the re-planner plans to, m from the boat; farther, the plan is `blocked`.
+pub const MAX_AIM_RANGE_M: f64 = 2_000.0;
+
 /// A round vessel (`radius` m) at `[x, y]` moving at `velocity` (the FMU's and the bridge's
 /// obstacle inputs).
 pub fn round_vessel(position: Vec2, velocity: Vec2, radius: f64) -> Vessel {
@@ -856,7 +859,10 @@ impl Replanner {
             }
         }
         let mut f = self.field.field.clone();
-        if f.set_goal(Vec3::new(aim[0], aim[1], 0.0)).is_err() {
+        // An aim beyond the harbour planner's range (a report from far away) is not planned to:
+        // the plan's points grow with the distance (found by the bridge_session fuzz target).
+        let out_of_range = (aim[0] - boat[0]).hypot(aim[1] - boat[1]) > MAX_AIM_RANGE_M;
+        if out_of_range || f.set_goal(Vec3::new(aim[0], aim[1], 0.0)).is_err() {
             self.backbone = Some(Backbone {
                 aim,
                 ..Backbone::default()
