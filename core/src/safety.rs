@@ -75,15 +75,19 @@ pub struct Capability {
     pub max_sway: f64,
 }
 
+/// `(lowest, highest)` thrust of each of `p`'s thrusters, N: full reverse to full forward.
+pub(crate) fn thrust_limits(p: &VesselParams) -> Vec<(f64, f64)> {
+    p.thrusters
+        .thrusters
+        .iter()
+        .map(|t| (-t.max_reverse, t.max_forward))
+        .collect()
+}
+
 impl Capability {
     /// The capability of `p`'s thrusters.
     pub fn of(p: &VesselParams) -> Self {
-        let limits: Vec<(f64, f64)> = p
-            .thrusters
-            .thrusters
-            .iter()
-            .map(|t| (-t.max_reverse, t.max_forward))
-            .collect();
+        let limits = thrust_limits(p);
         Self::with_limits(p, &limits)
     }
 
@@ -656,12 +660,7 @@ mod tests {
     fn attainable_force_is_the_allocations() {
         // The exact active-set answer equals the QP allocator's (eq 14, clarabel + polish).
         for p in [VesselParams::otter(), VesselParams::cybership2()] {
-            let limits: Vec<(f64, f64)> = p
-                .thrusters
-                .thrusters
-                .iter()
-                .map(|t| (-t.max_reverse, t.max_forward))
-                .collect();
+            let limits = thrust_limits(&p);
             let att = Attainable::new(&p, &limits, crate::allocation::DEFAULT_EPSILON);
             let mut qp =
                 crate::allocation::Allocator::new(&p.thrusters, crate::allocation::DEFAULT_EPSILON)
@@ -695,12 +694,7 @@ mod tests {
         // in the water alone would let it drift 6 m in 20 s.
         for p in [VesselParams::otter(), VesselParams::cybership2()] {
             let cap = Capability::of(&p);
-            let limits: Vec<(f64, f64)> = p
-                .thrusters
-                .thrusters
-                .iter()
-                .map(|t| (-t.max_reverse, t.max_forward))
-                .collect();
+            let limits = thrust_limits(&p);
             let att = Attainable::new(&p, &limits, crate::allocation::DEFAULT_EPSILON);
             let g = HoldGains {
                 time: 0.2,
