@@ -82,19 +82,11 @@ fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
     let limit = 60.0 + 4.0 * len / cruise;
     // CURRENT=1: the paper test's 0.3 m/s cross current and 150 N push at t = 31-33 s.
     let current = std::env::var("CURRENT").is_ok_and(|v| v == "1");
-    let c = 0.3 * std::f64::consts::FRAC_1_SQRT_2;
     let inputs = move |t: f64| {
-        if !current {
-            return SimInputs::default();
-        }
-        SimInputs {
-            current: [c, -c],
-            disturbance: if (31.0..33.0).contains(&t) {
-                [0.0, 150.0, 0.0]
-            } else {
-                [0.0; 3]
-            },
-            ..SimInputs::default()
+        if current {
+            SimInputs::cross_current_and_push(t)
+        } else {
+            SimInputs::default()
         }
     };
     let f = if planned {

@@ -160,6 +160,24 @@ pub struct SimInputs {
     pub measured: Option<VesselState>,
 }
 
+impl SimInputs {
+    /// The safe-tracking issue's disturbed run at time `t` (s): a 0.3 m/s current setting
+    /// north-west (`[c, −c]`, across the paper scene's path to the north-east) and a 150 N push
+    /// to starboard from 31 s to 33 s.
+    pub fn cross_current_and_push(t: f64) -> Self {
+        let c = 0.3 * std::f64::consts::FRAC_1_SQRT_2;
+        SimInputs {
+            current: [c, -c],
+            disturbance: if (31.0..33.0).contains(&t) {
+                [0.0, 150.0, 0.0]
+            } else {
+                [0.0; 3]
+            },
+            ..SimInputs::default()
+        }
+    }
+}
+
 /// The run's outputs after a step.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SimOutputs {
@@ -1544,16 +1562,7 @@ mod paper_scene {
             let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
             cfg.guidance.law = law;
             cfg.time_limit *= 2.0;
-            let c = 0.3 * std::f64::consts::FRAC_1_SQRT_2;
-            let (o, worst, t) = fly(cfg, &|t| SimInputs {
-                current: [c, -c],
-                disturbance: if (31.0..33.0).contains(&t) {
-                    [0.0, 150.0, 0.0]
-                } else {
-                    [0.0; 3]
-                },
-                ..SimInputs::default()
-            });
+            let (o, worst, t) = fly(cfg, &SimInputs::cross_current_and_push);
             eprintln!(
                 "{law:?}: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
                 o.arrived, o.safety_interventions, o.replans
