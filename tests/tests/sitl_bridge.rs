@@ -29,6 +29,7 @@ use rescue_bridge::gcs::harness::{start_sitl, SitlHandle, SitlOptions};
 use rescue_bridge::gcs::run::{drive, Outcome};
 use rescue_bridge::gcs::session::{Control, ThrusterOutput, Until};
 use rescue_bridge::sitl::boot::BootConfig;
+use rescue_bridge::sitl::vehicle::Steering;
 use tokio::net::UdpSocket;
 
 /// Simulated seconds per wall second in these runs.
@@ -324,14 +325,18 @@ async fn thruster_control_with_rc_override_for_ardupilot_reaches_the_goal() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn thruster_control_of_the_fast_motorboat_keeps_d0_and_the_scenario_speed() {
-    // `rescue sitl --vessel vessels/motorboat.toml`: 8 m/s at full throttle, five times the
-    // Otter's; the bridge is not told (it identifies the boat while driving)
+    // `rescue sitl --vessel vessels/motorboat.toml --steering regular`: 8 m/s at full
+    // throttle, five times the Otter's; the bridge is not told (it identifies the boat while
+    // driving). Regular steering as ArduPilot's motorboat: the boat mirrors ch1 while the
+    // throttle is negative, a bridge that does not send it mirrored back steers the wrong way
+    // whenever it brakes
     let a = args(String::new(), Control::Mission, Until::Arrived);
     let scenario = rescue_bridge::cmd::bridge::load_scenario(&a.scenario).expect("scenario");
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../vessels/motorboat.toml");
     let text = std::fs::read_to_string(&p).unwrap();
     let hull = rescue_core::vessel::VesselParams::from_toml_str(&text, "motorboat.toml").unwrap();
-    let opts = SitlOptions::loopback(THRUSTER_SPEEDUP);
+    let mut opts = SitlOptions::loopback(THRUSTER_SPEEDUP);
+    opts.steering = Steering::Regular;
     let sitl = start_sitl(&scenario, Some(hull), None, &opts)
         .await
         .expect("sitl starts");
@@ -342,6 +347,10 @@ async fn thruster_control_of_the_fast_motorboat_keeps_d0_and_the_scenario_speed(
     ))
     .await;
     let summary = sitl.stop().await.expect("sitl summary");
+    eprintln!(
+        "motorboat: {} of {} RC overrides with ch1 mirrored, min clearance {:?} m",
+        o.report.steering_mirrored, o.report.thruster_commands, o.report.min_clearance_m
+    );
     assert_kept_d0_and_c(&o);
     assert_eq!(summary.collision, None);
 }

@@ -30,7 +30,7 @@ use crate::sitl::json_physics::{self, JsonPhysics};
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
 use crate::sitl::server::{self, ServeOptions};
-use crate::sitl::vehicle::{Superquadrics, Vehicle, VehicleConfig};
+use crate::sitl::vehicle::{Steering, Superquadrics, Vehicle, VehicleConfig};
 
 /// Default home: a spot on Lake Zurich (latitude, longitude in degrees, altitude m AMSL).
 pub const DEFAULT_HOME: &str = "47.2610,8.6660,406";
@@ -75,6 +75,11 @@ pub struct Args {
     /// Vessel file (TOML), instead of the scenario's (default: the Otter).
     #[arg(long)]
     pub vessel: Option<PathBuf>,
+    /// How RC override steers: `skid` (SERVO1/3_FUNCTION 73/74, the side pair's differential)
+    /// or `regular` (26/70, a rudder as on ArduPilot's motorboat: the steering is mirrored
+    /// while the throttle is negative, as ArduPilot Rover does).
+    #[arg(long, value_enum, default_value_t = Steering::Skid)]
+    pub steering: Steering,
     /// Serve as the physics backend of an ArduPilot SITL (`--model JSON:<ip>`) on this UDP
     /// address (ArduPilot sends to port 9002), instead of speaking MAVLink.
     #[arg(long, value_name = "ADDR")]
@@ -155,6 +160,7 @@ pub fn run(args: Args) -> ExitCode {
     cfg.mission.request_style = args.mission_request;
     cfg.params = params;
     cfg.ekf_delay = args.ekf_delay;
+    cfg.steering = args.steering;
     cfg.boot = if args.quick_boot {
         BootConfig::quick()
     } else {

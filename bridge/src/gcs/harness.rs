@@ -18,7 +18,7 @@ use crate::sitl::harbour::Harbour;
 use crate::sitl::mission::RequestStyle;
 use crate::sitl::plant::VesselState;
 use crate::sitl::server::{merge, serve, ServeOptions, ServeSummary};
-use crate::sitl::vehicle::{Superquadrics, Vehicle, VehicleConfig};
+use crate::sitl::vehicle::{Steering, Superquadrics, Vehicle, VehicleConfig};
 
 /// How to run the in-process boat.
 #[derive(Debug, Clone)]
@@ -38,6 +38,8 @@ pub struct SitlOptions {
     pub ekf_delay: f64,
     /// The boot phase: strict ([`BootConfig::ardupilot`]) unless a test says otherwise.
     pub boot: BootConfig,
+    /// How RC override reaches the thrusters ([`Steering`]): skid unless a test says otherwise.
+    pub steering: Steering,
 }
 
 impl SitlOptions {
@@ -53,6 +55,7 @@ impl SitlOptions {
             print_events: false,
             ekf_delay: 0.0,
             boot: BootConfig::ardupilot(),
+            steering: Steering::Skid,
         }
     }
 }
@@ -107,6 +110,7 @@ pub async fn start_sitl(
     cfg.mission.request_style = opts.request_style;
     cfg.ekf_delay = opts.ekf_delay;
     cfg.boot = opts.boot;
+    cfg.steering = opts.steering;
     if let Some(v) = vessel {
         cfg.params = v;
     }

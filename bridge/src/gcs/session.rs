@@ -69,6 +69,32 @@ pub mod stream {
     }
 }
 
+/// The parameters an ArduPilot's RC override goes through, read by name like [`WpNav::PARAMS`]:
+/// the steering and throttle dead zones (µs about trim 1500) and the functions of servo
+/// outputs 1 and 3 (26 ground steering and 70 throttle on a regular-steering rover or boat,
+/// 73/74 throttle left/right on a skid-steering one).
+pub const RC_PARAMS: [&str; 4] = ["RC1_DZ", "RC3_DZ", "SERVO1_FUNCTION", "SERVO3_FUNCTION"];
+
+/// Whether an ArduPilot Rover mirrors the steering of this RC override: in MANUAL a
+/// regular-steering vehicle (not [`skid_steering`]) "reverses the
+/// steering direction when backing up", i.e. while the throttle input is negative
+/// (AP_MotorsUGV::output_regular without MANUAL_OPTIONS speed scaling), which for an RC
+/// throttle `chan3` µs is below trim − dead zone `dz3` (RC_Channel::pwm_to_angle_dz). A
+/// skid-steering vehicle mixes the two into its motors without mirroring.
+pub fn steering_mirrored(param: impl Fn(&str) -> Option<f64>, chan3: u16, dz3: f64) -> bool {
+    !skid_steering(param) && f64::from(chan3) < 1500.0 - dz3
+}
+
+/// Whether an ArduPilot Rover steers by skid (a servo output with throttle left 73 and one
+/// with throttle right 74 among SERVO1/SERVO3_FUNCTION; unread: Rover's defaults 26 and 70,
+/// regular steering).
+pub fn skid_steering(param: impl Fn(&str) -> Option<f64>) -> bool {
+    let f1 = param("SERVO1_FUNCTION").unwrap_or(26.0);
+    let f3 = param("SERVO3_FUNCTION").unwrap_or(70.0);
+    let has = |f: f64| f1 == f || f3 == f;
+    has(73.0) && has(74.0)
+}
+
 /// Who steers the boat.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -319,6 +345,9 @@ pub struct SessionReport {
     pub refusals: u32,
     /// Thruster commands sent.
     pub thruster_commands: u64,
+    /// RC overrides whose steering (ch1) was sent mirrored because the throttle (ch3) was
+    /// below the dead zone on a regular-steering ArduPilot ([`steering_mirrored`]).
+    pub steering_mirrored: u64,
     /// Smallest clearance of the telemetry track to an obstacle, m.
     pub min_clearance_m: Option<f64>,
     /// Closest approach to the goal, m.
@@ -721,8 +750,8 @@ impl Session {
         if ardupilot {
             // how its waypoint navigation cuts corners (gcs::corner): asked by name, an
             // unknown name gets no answer
-            // and the RC dead zones its RC override goes through
-            for name in WpNav::PARAMS.into_iter().chain(["RC1_DZ", "RC3_DZ"]) {
+            // and the RC dead zones and servo functions its RC override goes through
+            for name in WpNav::PARAMS.into_iter().chain(RC_PARAMS) {
                 if !self.view.params.contains_key(name) {
                     out.push(MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
                         param_index: -1,
@@ -1078,10 +1107,19 @@ impl Session {
                         (1500.0 + f.signum() * (dz + f.abs() * (400.0 - dz))).round() as u16
                     }
                 };
+                let dz3 = dz("RC3_DZ");
+                let chan3_raw = pwm(c.surge, dz3);
+                let mut chan1_raw = pwm(c.yaw, dz("RC1_DZ"));
+                let params = &self.view.params;
+                if ardupilot && steering_mirrored(|n| params.get(n).copied(), chan3_raw, dz3) {
+                    // the autopilot mirrors it back: the rudder gets what was meant
+                    chan1_raw = 3000 - chan1_raw;
+                    self.report.steering_mirrored += 1;
+                }
                 MavMessage::RC_CHANNELS_OVERRIDE(RC_CHANNELS_OVERRIDE_DATA {
-                    chan1_raw: pwm(c.yaw, dz("RC1_DZ")),
+                    chan1_raw,
                     chan2_raw: u16::MAX, // UINT16_MAX: leave this channel alone
-                    chan3_raw: pwm(c.surge, dz("RC3_DZ")),
+                    chan3_raw,
                     chan4_raw: u16::MAX,
                     chan5_raw: u16::MAX,
                     chan6_raw: u16::MAX,
@@ -2604,6 +2642,34 @@ mod tests {
             let zero = if rc { (1500, 1500) } else { (0, 0) };
             assert_eq!(last, zero, "stopped at the goal");
         }
+    }
+
+    #[test]
+    fn regular_steering_is_mirrored_below_the_throttle_dead_zone_only() {
+        let none = |_: &str| None;
+        // Rover's defaults (SERVO1 26 steering, SERVO3 70 throttle): mirrored once the
+        // throttle input is negative, i.e. below 1500 - dz; at 1470 it is still 0
+        assert!(steering_mirrored(none, 1469, 30.0));
+        assert!(!steering_mirrored(none, 1470, 30.0));
+        assert!(!steering_mirrored(none, 1700, 30.0));
+        let boat = |n: &str| match n {
+            "SERVO1_FUNCTION" => Some(26.0),
+            "SERVO3_FUNCTION" => Some(70.0),
+            _ => None,
+        };
+        assert!(steering_mirrored(boat, 1200, 0.0));
+        // skid steering (73 / 74, either way round) mixes into the motors, never mirrored
+        for (a, b) in [(73.0, 74.0), (74.0, 73.0)] {
+            let skid = move |n: &str| match n {
+                "SERVO1_FUNCTION" => Some(a),
+                "SERVO3_FUNCTION" => Some(b),
+                _ => None,
+            };
+            assert!(!steering_mirrored(skid, 1100, 30.0));
+        }
+        // one skid motor is not skid steering
+        let half = |n: &str| (n == "SERVO1_FUNCTION").then_some(73.0);
+        assert!(steering_mirrored(half, 1100, 30.0));
     }
 
     fn operator_command(command: MavCmd, p1: f32, p2: f32) -> MavMessage {

@@ -159,6 +159,33 @@ pub struct VehicleConfig {
     /// at once); `rescue sitl` and the in-process harness use the strict
     /// [`BootConfig::ardupilot`] unless told `--quick-boot`.
     pub boot: BootConfig,
+    /// How RC override reaches the thrusters (SERVO1/SERVO3_FUNCTION).
+    pub steering: Steering,
+}
+
+/// How an ArduPilot Rover's MANUAL mode turns RC steering (ch1) and throttle (ch3) into
+/// outputs, told apart by the servo functions it announces (SERVO1_FUNCTION, SERVO3_FUNCTION).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Steering {
+    /// Skid steering (73 throttle left, 74 throttle right, the rover-skid frame): throttle
+    /// and steering mixed into the motors, the steering never mirrored.
+    #[default]
+    Skid,
+    /// Regular steering (26 ground steering, 70 throttle; ArduPilot's motorboat): the
+    /// steering goes to a rudder, here the side pair's differential, and is mirrored while the
+    /// throttle input is negative, as AP_MotorsUGV::output_regular "reverses steering direction
+    /// when backing up" — also when the boat still moves ahead, braking.
+    Regular,
+}
+
+impl Steering {
+    /// SERVO1_FUNCTION and SERVO3_FUNCTION of this frame.
+    pub fn servo_functions(self) -> [f64; 2] {
+        match self {
+            Steering::Skid => [73.0, 74.0],
+            Steering::Regular => [26.0, 70.0],
+        }
+    }
 }
 
 impl VehicleConfig {
@@ -179,6 +206,7 @@ impl VehicleConfig {
             mission: MissionConfig::default(),
             ekf_delay: 0.0,
             boot: BootConfig::quick(),
+            steering: Steering::Skid,
         }
     }
 }
@@ -385,6 +413,15 @@ impl Vehicle {
         } else {
             Scheduler::new()
         };
+        let mut params = ParamTable::rover_boat(
+            cfg.system_id,
+            cfg.wp_radius,
+            cfg.wp_speed,
+            cfg.rc_timeout.as_secs_f64(),
+        );
+        let [f1, f3] = cfg.steering.servo_functions();
+        params.set_by_name("SERVO1_FUNCTION", f1);
+        params.set_by_name("SERVO3_FUNCTION", f3);
         let mission = MissionServer::new(
             MissionConfig {
                 system_id: cfg.system_id,
@@ -414,12 +451,7 @@ impl Vehicle {
                 loitering: false,
             },
             telemetry,
-            params: ParamTable::rover_boat(
-                cfg.system_id,
-                cfg.wp_radius,
-                cfg.wp_speed,
-                cfg.rc_timeout.as_secs_f64(),
-            ),
+            params,
             rc: None,
             actuators: None,
             guided_target: None,
@@ -1336,7 +1368,11 @@ impl Vehicle {
         if now_wall.saturating_sub(rc.at_wall) > self.cfg.rc_timeout {
             return None;
         }
-        let (steer, throttle) = rc.value;
+        let (mut steer, throttle) = rc.value;
+        let params = &self.params;
+        if throttle < 0.0 && !crate::gcs::session::skid_steering(|n| params.value(n)) {
+            steer = -steer;
+        }
         // throttle on every thruster that pushes forward, steering as a differential on those
         // with a yaw moment arm (eq 13: the side pair)
         let mut levels = ZERO;
