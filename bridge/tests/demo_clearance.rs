@@ -47,10 +47,13 @@ fn the_demo_mission_run_keeps_d0_less_5_cm_and_the_thruster_run_the_band() {
     }
     // the mission says where its legs keep D0 + margin and where not
     let m = &json["margin"];
-    assert_eq!(m["need_m"].as_f64().unwrap(), D0 + 1.5);
+    // (planned with the obstacles inflated by the tracking tolerance, 0.5 m by default)
+    assert_eq!(m["need_m"].as_f64().unwrap(), D0 + 0.5);
+    assert_eq!(m["planned_d0_m"].as_f64().unwrap(), D0 + 0.5);
     assert!(m["legs"].as_u64().unwrap() >= 3);
     assert!(
-        stdout.contains("margin 2.00 m (D0 0.50 + tolerance 1.50)"),
+        stdout
+            .contains("margin 1.00 m (D0 0.50 + tolerance 0.50), planned round gaps under 2.00 m"),
         "{stdout}"
     );
 }

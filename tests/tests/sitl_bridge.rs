@@ -51,7 +51,7 @@ fn args(vehicle: String, control: Control, until: Until) -> Args {
         rate: 20.0,
         thruster_output: ThrusterOutput::Auto,
         arrive_radius: 2.0,
-        margin: 1.5,
+        margin: rescue_bridge::gcs::waypoints::TRACKING_TOLERANCE_M,
         ais_margin: 1.0,
         summary: None,
         quiet: true,

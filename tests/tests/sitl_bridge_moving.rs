@@ -50,7 +50,7 @@ fn args(scenario: PathBuf, vehicle: String, control: Control) -> Args {
         rate: 20.0,
         thruster_output: ThrusterOutput::Auto,
         arrive_radius: ARRIVE,
-        margin: 1.5,
+        margin: rescue_bridge::gcs::waypoints::TRACKING_TOLERANCE_M,
         ais_margin: 1.0,
         summary: None,
         quiet: true,

@@ -63,10 +63,13 @@ pub struct Args {
     #[arg(long, default_value_t = 2.0)]
     pub arrive_radius: f64,
     /// The autopilot's tracking tolerance, m (how far off a leg it may fly, corner cuts
-    /// included): every mission leg keeps the scenario's D0 plus this from every obstacle
-    /// surface wherever the planned path leaves room; where the path itself passes closer the
-    /// mission keeps the planned points there, and the plan line says so with the numbers.
-    #[arg(long, default_value_t = 1.5)]
+    /// included): the mission is planned with the obstacles inflated by it (the planner keeps
+    /// D0 plus this, so a gap narrower than 2 (D0 + margin) is gone round, not threaded) and
+    /// every leg keeps D0 plus this from every obstacle surface; where the planner finds no
+    /// such way it plans with D0, the mission keeps the planned points where the path passes
+    /// closer, and the plan line says so with the numbers. The default is ArduPilot Rover's
+    /// motorboat's measured 0.3 m with slack.
+    #[arg(long, default_value_t = crate::gcs::waypoints::TRACKING_TOLERANCE_M)]
     pub margin: f64,
     /// A moving scenario: added to each AIS vessel's radius (its dimensions), m.
     #[arg(long, default_value_t = 1.0)]

@@ -89,7 +89,7 @@ fn bridge_args(control: Control, rate: f64, quiet: bool) -> BridgeArgs {
         rate,
         thruster_output: ThrusterOutput::ActuatorTarget,
         arrive_radius: 2.0,
-        margin: 1.5,
+        margin: crate::gcs::waypoints::TRACKING_TOLERANCE_M,
         ais_margin: 1.0,
         summary: None,
         quiet,

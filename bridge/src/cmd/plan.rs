@@ -12,7 +12,7 @@ use rescue_core::scenario::{FieldKind, Mode, Scenario};
 use rescue_core::Vec3;
 use serde::Serialize;
 
-use crate::gcs::plan::{mission_from_plan, MarginReport, PlannedPath};
+use crate::gcs::plan::{mission_from_plan, plan_for_autopilot, MarginReport, PlannedPath};
 use crate::gcs::waypoints::DecimateConfig;
 use crate::output::OutputDir;
 use crate::plot::{self, Marker, Track};
@@ -39,9 +39,10 @@ pub struct Args {
     #[arg(long, default_value = "out/plan")]
     pub out: PathBuf,
     /// The autopilot's tracking tolerance for the mission `rescue bridge` would upload, m
-    /// (as `rescue bridge --margin`): `path.json` gets its waypoints and where its legs keep D0
-    /// plus this from the obstacles (surface mode, a plan that reaches the goal).
-    #[arg(long, default_value_t = 1.5)]
+    /// (as `rescue bridge --margin`): `path.json` gets its waypoints, planned with the
+    /// obstacles inflated by it, and where its legs keep D0 plus this from the obstacles
+    /// (surface mode, a plan that reaches the goal).
+    #[arg(long, default_value_t = crate::gcs::waypoints::TRACKING_TOLERANCE_M)]
     pub margin: f64,
 }
 
@@ -292,7 +293,10 @@ pub fn run(args: Args) -> ExitCode {
             margin: args.margin,
             ..Default::default()
         };
-        mission_from_plan(&s, field.clone(), p.clone(), &cfg)
+        let (wide, planned_d0) = plan_for_autopilot(&s, &field, args.margin);
+        let mut m = mission_from_plan(&s, field.clone(), wide, &cfg);
+        m.margin.planned_d0_m = planned_d0;
+        m
     });
     let result = OutputDir::create(&args.out)
         .map_err(|e| format!("{}: {e}", args.out.display()))

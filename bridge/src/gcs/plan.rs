@@ -1,6 +1,8 @@
-//! From a scenario to a mission: plan with the core, decimate the path into waypoints whose
-//! legs keep `D0 + --margin` from the obstacles wherever the path leaves room (and say where it
-//! does not, [`MarginReport`]), and put them on the WGS-84 ellipsoid about home.
+//! From a scenario to a mission: plan with the core for an autopilot that flies up to
+//! `--margin` off its legs (the obstacles inflated by that tracking tolerance:
+//! [`plan_for_autopilot`]), decimate the path into waypoints whose legs keep `D0 + --margin`
+//! from the obstacles wherever the path leaves room (and say where it does not,
+//! [`MarginReport`]), and put them on the WGS-84 ellipsoid about home.
 
 use rescue_core::flow::FlowField;
 use rescue_core::metrics::clearance_to;
@@ -79,6 +81,10 @@ pub struct MarginReport {
     pub min_clearance_m: f64,
     /// The runs of legs where it does not hold.
     pub stretches: Vec<FallbackStretch>,
+    /// The distance the planner kept from the obstacles, m: `D0 + margin` (a gap narrower
+    /// than twice that is not threaded), or `D0` where the planner found no way keeping
+    /// `D0 + margin` ([`plan_for_autopilot`]).
+    pub planned_d0_m: f64,
 }
 
 impl MarginReport {
@@ -89,10 +95,22 @@ impl MarginReport {
 
     /// One line for the operator, with the numbers.
     pub fn text(&self) -> String {
-        let head = format!(
+        let mut head = format!(
             "margin {:.2} m (D0 {:.2} + tolerance {:.2})",
             self.need_m, self.d0_m, self.margin_m
         );
+        if self.margin_m > 0.0 {
+            if self.planned_d0_m > self.d0_m {
+                head.push_str(&format!(
+                    ", planned round gaps under {:.2} m",
+                    2.0 * self.planned_d0_m
+                ));
+            } else {
+                head.push_str(
+                    ", NO way keeping it found: planned with D0 (gaps down to 2 D0 threaded)",
+                );
+            }
+        }
         if self.holds() {
             return format!(
                 "{head} holds on all {} legs, least clearance {:.2} m",
@@ -145,6 +163,7 @@ fn margin_report(
         held_length_m: 0.0,
         min_clearance_m: f64::INFINITY,
         stretches: Vec::new(),
+        planned_d0_m: d0,
     };
     let mut open: Option<(FallbackStretch, Vec3)> = None;
     for (k, leg) in d.legs.iter().enumerate() {
@@ -214,8 +233,7 @@ fn nearest_obstacle(field: &FlowField, p: &Vec3) -> usize {
 /// scenario is invalid or the planner does not reach the goal.
 pub fn plan_waypoints(scenario: &Scenario, cfg: &DecimateConfig) -> Result<PlannedPath, String> {
     let field = FlowField::from_scenario(scenario).map_err(|e| e.to_string())?;
-    let start = scenario.start_vec();
-    let plan = plan(&field, start);
+    let (plan, planned_d0) = plan_for_autopilot(scenario, &field, cfg.margin);
     if !plan.reached {
         let why = plan
             .stall
@@ -232,7 +250,32 @@ pub fn plan_waypoints(scenario: &Scenario, cfg: &DecimateConfig) -> Result<Plann
             scenario.name
         ));
     }
-    Ok(mission_from_plan(scenario, field, plan, cfg))
+    let mut p = mission_from_plan(scenario, field, plan, cfg);
+    p.margin.planned_d0_m = planned_d0;
+    Ok(p)
+}
+
+/// The plan an autopilot that flies up to `margin` m off its legs is sent along: planned with
+/// the obstacles inflated by that tracking tolerance (the planner's `D0` raised to
+/// `D0 + margin`, every other setting the scenario's), so the path keeps `D0 + margin` and a
+/// gap narrower than `2 (D0 + margin)` is gone round, not threaded with `D0` on both sides.
+/// Where the planner finds no such way (or `margin` is 0) it is the plan with the scenario's
+/// own `D0` in `field`. Returns the plan (its metrics are the real obstacles' either way) and
+/// the distance the planner kept, m.
+pub fn plan_for_autopilot(scenario: &Scenario, field: &FlowField, margin: f64) -> (Plan, f64) {
+    let d0 = scenario.planner.d0;
+    let start = scenario.start_vec();
+    if margin > 0.0 {
+        let mut wide = scenario.clone();
+        wide.planner.d0 = d0 + margin;
+        if let Ok(f) = FlowField::from_scenario(&wide) {
+            let p = plan(&f, start);
+            if p.reached {
+                return (p, d0 + margin);
+            }
+        }
+    }
+    (plan(field, start), d0)
 }
 
 /// The waypoints of a plan that reached the goal of `scenario` in `field` (see
@@ -303,7 +346,13 @@ mod tests {
     fn the_mission_skips_the_planned_paths_dead_end() {
         let mut s = Scenario::from_toml_str(SCENE, "paper-table2.toml").unwrap();
         s.start = [-7.34, -0.04, s.start[2]];
-        let p = plan_waypoints(&s, &DecimateConfig::default()).unwrap();
+        // planned with D0 itself (no tolerance): the path that has the dead end
+        let cfg = DecimateConfig {
+            margin: 0.0,
+            ..Default::default()
+        };
+        let p = plan_waypoints(&s, &cfg).unwrap();
+        assert_eq!(p.margin.planned_d0_m, s.planner.d0);
         let mut w = vec![p.path[0]];
         w.extend(p.waypoints.iter().copied());
         for k in 1..w.len() - 1 {
@@ -347,13 +396,20 @@ mod tests {
         );
         let goal = s.goal_vec();
         assert!((p.waypoints.last().unwrap() - goal).norm() < 1e-9);
-        // the margin of 2 m cannot hold in the scene's narrow passages: said so, with the
-        // planned points kept there; where it holds, the legs keep it
+        // planned with the obstacles inflated by the tolerance: the path goes round the
+        // scene's narrow passages (the 1.0 m gap at (8, 18.5) among them) and every leg keeps
+        // D0 + margin
         let m = &p.margin;
         assert_eq!(m.need_m, s.planner.d0 + cfg.margin);
+        assert_eq!(m.planned_d0_m, m.need_m);
         assert_eq!(m.legs, p.waypoints.len());
-        assert!(!m.holds() && !m.stretches.is_empty(), "{}", m.text());
-        assert!(m.text().contains("NOT where"), "{}", m.text());
+        assert!(m.holds(), "{}", m.text());
+        assert!(m.min_clearance_m >= m.need_m, "{}", m.text());
+        assert!(
+            m.text().contains("planned round gaps under"),
+            "{}",
+            m.text()
+        );
         let path_min = p.plan.metrics.min_clearance;
         for (k, leg) in p.decimation.legs.iter().enumerate() {
             let (a, b) = (p.path[leg.from], p.path[leg.to]);
@@ -372,6 +428,82 @@ mod tests {
             }
         }
         assert!(p.min_segment_clearance >= path_min - cfg.fallback_slack - 1e-3);
+    }
+
+    /// Two round islands with a gap of `gap` m between them across the straight way from
+    /// start to goal, the pair turned by `angle` and shifted across by `offset`.
+    fn gap_scene(gap: f64, angle: f64, offset: f64) -> Scenario {
+        let r = 3.0;
+        let (s, c) = angle.sin_cos();
+        // centres on the line across the way (east), the gap about (20, offset)
+        let half = r + gap / 2.0;
+        let centre = |k: f64| {
+            let (e, n) = (offset + k * half * c, k * half * s);
+            format!("[{:.4}, {:.4}, 0.0]", 20.0 + n, e)
+        };
+        let island = |k: f64| {
+            format!(
+                "[[obstacles]]\nshape = \"sphere\"\ncenter = {}\naxes = [{r}, {r}, {r}]\n\
+                 exponents = [1.0, 1.0, 1.0]\n",
+                centre(k)
+            )
+        };
+        let text = format!(
+            "name = \"gap {gap}\"\nstart = [0.0, 0.0, 0.0]\ngoal = [40.0, 0.0, 0.0]\n\
+             [planner]\nmode = \"surface\"\nd0 = 0.5\n{}{}",
+            island(-1.0),
+            island(1.0)
+        );
+        Scenario::from_toml_str(&text, "gap scene").unwrap()
+    }
+
+    /// A gap narrower than 2 (D0 + margin) in the way is gone round, not threaded with D0 on
+    /// both sides (as ArduPilot's 0.25-0.3 m off-leg tracking took 0.25 m of it in the paper
+    /// scene's 1.0 m gap): over gaps of 1.0-1.9 m (≥ 2 D0, the planner with D0 alone threads
+    /// them), turned and shifted, every leg keeps D0 + margin. Planned with D0, the mission
+    /// would come to about D0 of the islands inside the gap.
+    #[test]
+    fn missions_go_round_gaps_narrower_than_twice_d0_plus_the_tolerance() {
+        let cfg = DecimateConfig::default();
+        let (mut cases, mut threaded_by_d0) = (0, 0);
+        let mut worst = f64::INFINITY;
+        for gap in [1.0, 1.3, 1.6, 1.9] {
+            for angle in [0.0f64, 20.0, -35.0] {
+                for offset in [0.0, 0.4, -0.7] {
+                    let s = gap_scene(gap, angle.to_radians(), offset);
+                    let need = s.planner.d0 + cfg.margin;
+                    let p = plan_waypoints(&s, &cfg).unwrap();
+                    cases += 1;
+                    let m = &p.margin;
+                    assert_eq!(
+                        m.planned_d0_m,
+                        need,
+                        "gap {gap} {angle}° {offset}: {}",
+                        m.text()
+                    );
+                    // (where the planned path runs along D0 + margin itself the mission
+                    // keeps its points: within the planner's 1 mm and the 1e-7° rounding)
+                    assert!(
+                        p.min_segment_clearance >= need - 0.01,
+                        "gap {gap} {angle}° {offset}: {}",
+                        m.text()
+                    );
+                    worst = worst.min(p.min_segment_clearance);
+                    // the plan with D0 alone goes through (the old mission)
+                    let field = FlowField::from_scenario(&s).unwrap();
+                    let old = plan(&field, s.start_vec());
+                    if old.reached && old.metrics.min_clearance < need - 0.1 {
+                        threaded_by_d0 += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            worst >= 0.5 + cfg.margin - 0.01,
+            "least leg clearance {worst:.3} m"
+        );
+        // the scene is a gap scene: the planner with D0 alone threads most of them
+        assert!(threaded_by_d0 * 2 > cases, "{threaded_by_d0} of {cases}");
     }
 
     #[test]

@@ -45,11 +45,17 @@ pub struct DecimateConfig {
     pub min_probe: f64,
 }
 
+/// The tracking tolerance assumed of an autopilot when none is given (`--margin`), m: ArduPilot
+/// Rover's motorboat (SITL, its defaults: 3 m/s wind, 0.5 m/s tide) was measured 0.24-0.30 m
+/// off its legs where they thread a gap after a turn, plus 0.2 m of slack.
+pub const TRACKING_TOLERANCE_M: f64 = 0.5;
+
 impl Default for DecimateConfig {
-    /// Margin 1.5 m, legs of at most 40 m, fallback slack 2 cm, probes of at least 5 mm.
+    /// Margin [`TRACKING_TOLERANCE_M`], legs of at most 40 m, fallback slack 2 cm, probes of
+    /// at least 5 mm.
     fn default() -> Self {
         Self {
-            margin: 1.5,
+            margin: TRACKING_TOLERANCE_M,
             max_segment: 40.0,
             fallback_slack: 0.02,
             min_probe: 0.005,
