@@ -327,9 +327,8 @@ async fn thruster_control_with_rc_override_for_ardupilot_reaches_the_goal() {
 async fn thruster_control_of_the_fast_motorboat_keeps_d0_and_the_scenario_speed() {
     // `rescue sitl --vessel vessels/motorboat.toml --steering regular`: 8 m/s at full
     // throttle, five times the Otter's; the bridge is not told (it identifies the boat while
-    // driving). Regular steering as ArduPilot's motorboat: the boat mirrors ch1 while the
-    // throttle is negative, a bridge that does not send it mirrored back steers the wrong way
-    // whenever it brakes
+    // driving). Regular steering as ArduPilot's motorboat: ch1 reaches the rudder as sent,
+    // also while braking (the bridge reads SERVO1/3_FUNCTION and does not mirror it)
     let a = args(String::new(), Control::Mission, Until::Arrived);
     let scenario = rescue_bridge::cmd::bridge::load_scenario(&a.scenario).expect("scenario");
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../vessels/motorboat.toml");
@@ -352,6 +351,7 @@ async fn thruster_control_of_the_fast_motorboat_keeps_d0_and_the_scenario_speed(
         o.report.steering_mirrored, o.report.thruster_commands, o.report.min_clearance_m
     );
     assert_kept_d0_and_c(&o);
+    assert_eq!(o.report.steering_mirrored, 0, "a rudder gets ch1 as sent");
     assert_eq!(summary.collision, None);
 }
 

@@ -70,19 +70,38 @@ pub mod stream {
 }
 
 /// The parameters an ArduPilot's RC override goes through, read by name like [`WpNav::PARAMS`]:
-/// the steering and throttle dead zones (µs about trim 1500) and the functions of servo
-/// outputs 1 and 3 (26 ground steering and 70 throttle on a regular-steering rover or boat,
-/// 73/74 throttle left/right on a skid-steering one).
-pub const RC_PARAMS: [&str; 4] = ["RC1_DZ", "RC3_DZ", "SERVO1_FUNCTION", "SERVO3_FUNCTION"];
+/// the steering and throttle dead zones (µs about trim 1500), the functions of servo outputs
+/// 1 and 3 (26 ground steering and 70 throttle on a regular-steering rover or boat, 73/74
+/// throttle left/right on a skid-steering one) and how it reads pilot steering while reversing.
+pub const RC_PARAMS: [&str; 5] = [
+    "RC1_DZ",
+    "RC3_DZ",
+    "SERVO1_FUNCTION",
+    "SERVO3_FUNCTION",
+    "PILOT_STEER_TYPE",
+];
 
-/// Whether an ArduPilot Rover mirrors the steering of this RC override: in MANUAL a
-/// regular-steering vehicle (not [`skid_steering`]) "reverses the
-/// steering direction when backing up", i.e. while the throttle input is negative
-/// (AP_MotorsUGV::output_regular without MANUAL_OPTIONS speed scaling), which for an RC
-/// throttle `chan3` µs is below trim − dead zone `dz3` (RC_Channel::pwm_to_angle_dz). A
-/// skid-steering vehicle mixes the two into its motors without mirroring.
+/// Whether an ArduPilot Rover in MANUAL turns the RC steering round while the throttle is
+/// negative, as read in its source: the pilot input is mirrored when the throttle input is
+/// negative (Mode::get_pilot_input, PILOT_STEER_TYPE 0 default or 2 "reversed when backing
+/// up") and again when the slew-limited throttle's sign differs from the input's
+/// (Mode::get_pilot_desired_steering_and_throttle); a regular-steering vehicle's output
+/// mirrors it once more when the throttle is negative (AP_MotorsUGV::output_regular, "reverse
+/// steering direction when backing up"). Net, with the default: a **skid-steering** vehicle's
+/// motors get the steering mirrored, a regular-steering one's rudder (the motorboat) gets it
+/// as sent; with PILOT_STEER_TYPE 3 ("unchanged") the other way round. Unread parameters:
+/// Rover's defaults (SERVO1 26, SERVO3 70, PILOT_STEER_TYPE 0). Two-paddle input
+/// (PILOT_STEER_TYPE 1) is not what the bridge sends.
+pub fn mirrors_when_reversing(param: impl Fn(&str) -> Option<f64>) -> bool {
+    let unchanged = param("PILOT_STEER_TYPE").unwrap_or(0.0) == 3.0;
+    skid_steering(&param) != unchanged
+}
+
+/// Whether an ArduPilot Rover turns the steering of this RC override round
+/// ([`mirrors_when_reversing`]): its throttle `chan3` µs is below trim − dead zone `dz3`,
+/// i.e. negative after the dead zone (RC_Channel::pwm_to_angle_dz).
 pub fn steering_mirrored(param: impl Fn(&str) -> Option<f64>, chan3: u16, dz3: f64) -> bool {
-    !skid_steering(param) && f64::from(chan3) < 1500.0 - dz3
+    f64::from(chan3) < 1500.0 - dz3 && mirrors_when_reversing(param)
 }
 
 /// Whether an ArduPilot Rover steers by skid (a servo output with throttle left 73 and one
@@ -346,7 +365,7 @@ pub struct SessionReport {
     /// Thruster commands sent.
     pub thruster_commands: u64,
     /// RC overrides whose steering (ch1) was sent mirrored because the throttle (ch3) was
-    /// below the dead zone on a regular-steering ArduPilot ([`steering_mirrored`]).
+    /// below the dead zone on an ArduPilot that turns it round then ([`steering_mirrored`]).
     pub steering_mirrored: u64,
     /// Smallest clearance of the telemetry track to an obstacle, m.
     pub min_clearance_m: Option<f64>,
@@ -2645,31 +2664,36 @@ mod tests {
     }
 
     #[test]
-    fn regular_steering_is_mirrored_below_the_throttle_dead_zone_only() {
-        let none = |_: &str| None;
-        // Rover's defaults (SERVO1 26 steering, SERVO3 70 throttle): mirrored once the
-        // throttle input is negative, i.e. below 1500 - dz; at 1470 it is still 0
-        assert!(steering_mirrored(none, 1469, 30.0));
-        assert!(!steering_mirrored(none, 1470, 30.0));
-        assert!(!steering_mirrored(none, 1700, 30.0));
-        let boat = |n: &str| match n {
-            "SERVO1_FUNCTION" => Some(26.0),
-            "SERVO3_FUNCTION" => Some(70.0),
-            _ => None,
-        };
-        assert!(steering_mirrored(boat, 1200, 0.0));
-        // skid steering (73 / 74, either way round) mixes into the motors, never mirrored
-        for (a, b) in [(73.0, 74.0), (74.0, 73.0)] {
-            let skid = move |n: &str| match n {
-                "SERVO1_FUNCTION" => Some(a),
-                "SERVO3_FUNCTION" => Some(b),
+    fn steering_is_sent_mirrored_where_ardupilot_turns_it_round() {
+        let params = |f1: f64, f3: f64, pilot: Option<f64>| {
+            move |n: &str| match n {
+                "SERVO1_FUNCTION" => Some(f1),
+                "SERVO3_FUNCTION" => Some(f3),
+                "PILOT_STEER_TYPE" => pilot,
                 _ => None,
-            };
-            assert!(!steering_mirrored(skid, 1100, 30.0));
+            }
+        };
+        // skid steering (73 / 74, either way round), PILOT_STEER_TYPE default: mirrored once
+        // the throttle input is negative, i.e. below 1500 - dz; at 1470 it is still 0
+        for skid in [params(73.0, 74.0, None), params(74.0, 73.0, Some(2.0))] {
+            assert!(steering_mirrored(skid, 1469, 30.0));
+            assert!(!steering_mirrored(skid, 1470, 30.0));
+            assert!(!steering_mirrored(skid, 1700, 30.0));
         }
+        assert!(steering_mirrored(params(73.0, 74.0, Some(0.0)), 1200, 0.0));
+        // regular steering (the motorboat, and Rover's defaults when nothing was read): the
+        // two mirrorings of the pilot input and the one of output_regular cancel
+        assert!(!steering_mirrored(params(26.0, 70.0, None), 1100, 30.0));
+        assert!(!steering_mirrored(|_: &str| None, 1100, 30.0));
         // one skid motor is not skid steering
-        let half = |n: &str| (n == "SERVO1_FUNCTION").then_some(73.0);
-        assert!(steering_mirrored(half, 1100, 30.0));
+        assert!(!steering_mirrored(params(73.0, 70.0, None), 1100, 30.0));
+        // PILOT_STEER_TYPE 3 (unchanged when backing up): only output_regular mirrors
+        assert!(steering_mirrored(params(26.0, 70.0, Some(3.0)), 1100, 30.0));
+        assert!(!steering_mirrored(
+            params(73.0, 74.0, Some(3.0)),
+            1100,
+            30.0
+        ));
     }
 
     fn operator_command(command: MavCmd, p1: f32, p2: f32) -> MavMessage {

@@ -165,16 +165,20 @@ pub struct VehicleConfig {
 
 /// How an ArduPilot Rover's MANUAL mode turns RC steering (ch1) and throttle (ch3) into
 /// outputs, told apart by the servo functions it announces (SERVO1_FUNCTION, SERVO3_FUNCTION).
+/// Either way the steering reaches the side pair's differential; whether it is turned round
+/// while the throttle is negative follows ArduPilot
+/// ([`crate::gcs::session::mirrors_when_reversing`], with the boat's PILOT_STEER_TYPE).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Steering {
     /// Skid steering (73 throttle left, 74 throttle right, the rover-skid frame): throttle
-    /// and steering mixed into the motors, the steering never mirrored.
+    /// and steering mixed into the motors, the steering mirrored while the throttle is
+    /// negative (PILOT_STEER_TYPE 0: "reversed when backing up"), also when the boat still
+    /// moves ahead, braking.
     #[default]
     Skid,
     /// Regular steering (26 ground steering, 70 throttle; ArduPilot's motorboat): the
-    /// steering goes to a rudder, here the side pair's differential, and is mirrored while the
-    /// throttle input is negative, as AP_MotorsUGV::output_regular "reverses steering direction
-    /// when backing up" — also when the boat still moves ahead, braking.
+    /// steering goes to a rudder as sent (ArduPilot's mirrorings of the pilot input and of
+    /// its regular output cancel).
     Regular,
 }
 
@@ -1370,7 +1374,7 @@ impl Vehicle {
         }
         let (mut steer, throttle) = rc.value;
         let params = &self.params;
-        if throttle < 0.0 && !crate::gcs::session::skid_steering(|n| params.value(n)) {
+        if throttle < 0.0 && crate::gcs::session::mirrors_when_reversing(|n| params.value(n)) {
             steer = -steer;
         }
         // throttle on every thruster that pushes forward, steering as a differential on those
