@@ -145,6 +145,40 @@ unsafe fn fmu_state<'a>(p: Fmi2FmuState) -> Option<&'a mut FmuState> {
     (s.magic == STATE_MAGIC).then_some(s)
 }
 
+/// Stores `data` in `*state`: a new state if `*state` is NULL (GetFMUstate and
+/// DeSerializeFMUstate allocate then), else overwrites the state it points to.
+///
+/// # Safety
+/// `state` non-NULL, pointing to an fmi2FMUstate that is NULL or a state of this FMU.
+unsafe fn store_state(
+    inst: &mut Instance,
+    f: Func,
+    state: *mut Fmi2FmuState,
+    data: ModelData,
+) -> Status {
+    // SAFETY: `state` is readable and writable by the caller's promise.
+    let existing = unsafe { *state };
+    if existing.is_null() {
+        let boxed = Box::new(FmuState {
+            magic: STATE_MAGIC,
+            data,
+            bytes: None,
+        });
+        // SAFETY: as above.
+        unsafe { *state = Box::into_raw(boxed).cast::<c_void>() };
+        return Status::Ok;
+    }
+    // SAFETY: a non-NULL *state is one of ours by the caller's promise (magic checked).
+    match unsafe { fmu_state(existing) } {
+        Some(s) => {
+            s.data = data;
+            s.bytes = None;
+            Status::Ok
+        }
+        None => inst.error(f, "*FMUstate is not an FMU state of this FMU"),
+    }
+}
+
 fn host_sink(logger: Fmi2CallbackLogger, env: Fmi2ComponentEnvironment, name: CString) -> LogSink {
     Box::new(move |status: Status, category: &str, message: &str| {
         let category = c_string(category);
@@ -616,28 +650,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuSt
             Err(s) => return s,
         };
         // SAFETY: `state` is non-NULL and points to an fmi2FMUstate by the caller's promise.
-        let existing = unsafe { *state };
-        if existing.is_null() {
-            let boxed = Box::new(FmuState {
-                magic: STATE_MAGIC,
-                data,
-                bytes: None,
-            });
-            // SAFETY: as above.
-            unsafe { *state = Box::into_raw(boxed).cast::<c_void>() };
-            return Status::Ok;
-        }
-        // SAFETY: a non-NULL *state is one of ours by the caller's promise (magic checked).
-        match unsafe { fmu_state(existing) } {
-            Some(s) => {
-                s.data = data;
-                s.bytes = None;
-                Status::Ok
-            }
-            None => comp
-                .instance
-                .error(f, "*FMUstate is not an FMU state of this FMU"),
-        }
+        unsafe { store_state(&mut comp.instance, f, state, data) }
     })
 }
 
@@ -807,29 +820,8 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
             Ok(d) => d,
             Err(s) => return s,
         };
-        // SAFETY: non-NULL, points to an fmi2FMUstate by the caller's promise.
-        let existing = unsafe { *state };
-        if existing.is_null() {
-            let boxed = Box::new(FmuState {
-                magic: STATE_MAGIC,
-                data,
-                bytes: None,
-            });
-            // SAFETY: as above.
-            unsafe { *state = Box::into_raw(boxed).cast::<c_void>() };
-            return Status::Ok;
-        }
-        // SAFETY: one of ours by the caller's promise (magic checked).
-        match unsafe { fmu_state(existing) } {
-            Some(s) => {
-                s.data = data;
-                s.bytes = None;
-                Status::Ok
-            }
-            None => comp
-                .instance
-                .error(f, "*FMUstate is not an FMU state of this FMU"),
-        }
+        // SAFETY: `state` is non-NULL and points to an fmi2FMUstate by the caller's promise.
+        unsafe { store_state(&mut comp.instance, f, state, data) }
     })
 }
 
