@@ -131,6 +131,22 @@ pub fn plot_err(figure: &str) -> impl Fn(String) -> DrawError + '_ {
     err(figure)
 }
 
+/// An SVG canvas of `size` pixels, drawn by `draw` and presented, as SVG text; `title` names the
+/// figure in an error.
+fn svg(
+    title: &str,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<String, DrawError> {
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        draw(&root).map_err(err(title))?;
+        root.present().map_err(|e| err(title)(e.to_string()))?;
+    }
+    Ok(text)
+}
+
 /// A top view (east right, north up) of the obstacles at `z = 0` and the layers, as SVG text.
 pub fn top_view(
     title: &str,
@@ -138,8 +154,7 @@ pub fn top_view(
     obstacles: &[Superquadric],
     layers: &[Layer],
 ) -> Result<String, DrawError> {
-    let mut svg = String::new();
-    {
+    let size = {
         // square metres: size the canvas to the window's aspect ratio
         let (w, h) = (window.y_max - window.y_min, window.x_max - window.x_min);
         let px = 640.0;
@@ -148,12 +163,11 @@ pub fn top_view(
         } else {
             ((px * w / h).max(200.0), px)
         };
-        let root =
-            SVGBackend::with_string(&mut svg, (cw as u32 + 90, ch as u32 + 70)).into_drawing_area();
-        draw_top(&root, title, window, obstacles, layers).map_err(err(title))?;
-        root.present().map_err(|e| err(title)(e.to_string()))?;
-    }
-    Ok(svg)
+        (cw as u32 + 90, ch as u32 + 70)
+    };
+    svg(title, size, |root| {
+        draw_top(root, title, window, obstacles, layers)
+    })
 }
 
 fn draw_top(
@@ -260,11 +274,9 @@ pub fn oblique_view(
     obstacles: &[Superquadric],
     paths: &[(String, Vec<Vec3>, RGBColor)],
 ) -> Result<String, DrawError> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (720, 640)).into_drawing_area();
+    svg(title, (720, 640), |root| {
         let (top, bottom) = root.split_vertically(610);
-        draw_oblique(&top, title, window, height, obstacles, paths).map_err(err(title))?;
+        draw_oblique(&top, title, window, height, obstacles, paths)?;
         bottom
             .draw(&Text::new(
                 "axes: east y (m) across, height above water −z (m) up, north x (m) into the \
@@ -272,10 +284,8 @@ pub fn oblique_view(
                 (12, 8),
                 ("sans-serif", 13),
             ))
-            .map_err(|e| err(title)(e.to_string()))?;
-        root.present().map_err(|e| err(title)(e.to_string()))?;
-    }
-    Ok(svg)
+            .map_err(|e| e.to_string())
+    })
 }
 
 fn draw_oblique(
@@ -390,13 +400,9 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series],
 ) -> Result<String, DrawError> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (720, 440)).into_drawing_area();
-        draw_lines(&root, title, x_label, y_label, series).map_err(err(title))?;
-        root.present().map_err(|e| err(title)(e.to_string()))?;
-    }
-    Ok(svg)
+    svg(title, (720, 440), |root| {
+        draw_lines(root, title, x_label, y_label, series)
+    })
 }
 
 fn draw_lines(
@@ -505,13 +511,9 @@ pub fn thrust_fit_chart(
     fitted: &[f64],
     quantum: f64,
 ) -> Result<String, DrawError> {
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1000, 380)).into_drawing_area();
-        draw_fit(&root, title, slot, ideal, fitted, quantum).map_err(err(title))?;
-        root.present().map_err(|e| err(title)(e.to_string()))?;
-    }
-    Ok(svg)
+    svg(title, (1000, 380), |root| {
+        draw_fit(root, title, slot, ideal, fitted, quantum)
+    })
 }
 
 fn draw_fit(

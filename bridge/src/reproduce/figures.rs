@@ -369,34 +369,24 @@ fn figs3to5(opts: &Options, report: &mut Report, out: &OutputDir) -> Result<(), 
         &svg,
         &format!("Fig 3: ant colony paths for several ant counts ({cell} m grid) and ours"),
     )?);
-    let title4 = "Fig 4: best fitness of each iteration";
-    let svg = plot::line_chart(
-        title4,
-        "iteration",
-        "path length, m",
-        &plot_series(&curves_it),
-    )
-    .map_err(plot_err(title4))?;
-    s.push_str(&report.figure(
-        out,
-        "fig04_aco_iteration_best.svg",
-        &svg,
-        "Fig 4: best individual fitness (path length) of each iteration, per ant count",
-    )?);
-    let title5 = "Fig 5: best fitness so far";
-    let svg = plot::line_chart(
-        title5,
-        "iteration",
-        "path length, m",
-        &plot_series(&curves_best),
-    )
-    .map_err(plot_err(title5))?;
-    s.push_str(&report.figure(
-        out,
-        "fig05_aco_best_so_far.svg",
-        &svg,
-        "Fig 5: best fitness found so far, per ant count",
-    )?);
+    for (title, file, caption, curves) in [
+        (
+            "Fig 4: best fitness of each iteration",
+            "fig04_aco_iteration_best.svg",
+            "Fig 4: best individual fitness (path length) of each iteration, per ant count",
+            &curves_it,
+        ),
+        (
+            "Fig 5: best fitness so far",
+            "fig05_aco_best_so_far.svg",
+            "Fig 5: best fitness found so far, per ant count",
+            &curves_best,
+        ),
+    ] {
+        let svg = plot::line_chart(title, "iteration", "path length, m", &plot_series(curves))
+            .map_err(plot_err(title))?;
+        s.push_str(&report.figure(out, file, &svg, caption)?);
+    }
     report.section(s);
     Ok(())
 }
