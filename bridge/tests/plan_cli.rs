@@ -72,43 +72,32 @@ fn bad_input_exits_2_and_writes_nothing() {
         assert!(err.contains(needle), "{extra:?}: {err}");
         assert!(!out.exists(), "{extra:?}: nothing written");
     }
-    // A malformed file: the message names the file and the line.
+    // A malformed file: the message names the file and what is wrong in it (the key, the line).
     let bad = tmp.path().join("bad.toml");
-    std::fs::write(
-        &bad,
-        "start = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0, 0.0]\n[planner]\nspeed = -1.0\n",
-    )
-    .unwrap();
     let out = tmp.path().join("never");
-    let o = rescue()
-        .arg("plan")
-        .arg(&bad)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        err.contains("bad.toml") && err.contains("planner.speed"),
-        "{err}"
-    );
-    std::fs::write(
-        &bad,
-        "start = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0, 0.0]\nspeeed = 1\n",
-    )
-    .unwrap();
-    let o = rescue()
-        .arg("plan")
-        .arg(&bad)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(err.contains("line 3") && err.contains("speeed"), "{err}");
-    assert!(!out.exists());
+    for (text, needles) in [
+        (
+            "start = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0, 0.0]\n[planner]\nspeed = -1.0\n",
+            ["bad.toml", "planner.speed"],
+        ),
+        (
+            "start = [0.0, 0.0, 0.0]\ngoal = [1.0, 1.0, 0.0]\nspeeed = 1\n",
+            ["line 3", "speeed"],
+        ),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let o = rescue()
+            .arg("plan")
+            .arg(&bad)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
+        assert!(needles.iter().all(|n| err.contains(n)), "{text}: {err}");
+        assert!(!out.exists(), "{text}: nothing written");
+    }
 }
 
 #[test]
