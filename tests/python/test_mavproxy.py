@@ -24,17 +24,13 @@ def mavproxy_cmd():
     return [sys.executable, str(exe)] if exe.exists() else ["mavproxy.py"]
 
 
-def test_mavproxy_sees_heartbeat_and_position(tmp_path):
-    sitl = Sitl(listen=("tcpin:127.0.0.1:0",), speedup=5.0)
-    listener = mavutil.mavlink_connection(
-        "udpin:127.0.0.1:0", source_system=254, source_component=191, dialect="ardupilotmega"
-    )
-    out_port = listener.port.getsockname()[1]
+def start_mavproxy(tmp_path, links):
+    """MAVProxy, non-interactive, on `links` (its --master/--out/--target options), its state and
+    logs in `tmp_path`; returns the process and the list its output lines are appended to."""
     proxy = subprocess.Popen(
         mavproxy_cmd()
+        + links
         + [
-            f"--master=tcp:127.0.0.1:{sitl.ports['tcp']}",
-            f"--out=udpout:127.0.0.1:{out_port}",
             "--non-interactive",
             f"--state-basedir={tmp_path}",
             "--default-modules=mode,param,wp,cmdlong",
@@ -46,10 +42,29 @@ def test_mavproxy_sees_heartbeat_and_position(tmp_path):
         cwd=tmp_path,
         env={**os.environ, "MAVLINK20": "1"},
     )
-    proxy_lines = []
-    threading.Thread(
-        target=lambda: [proxy_lines.append(l.rstrip()) for l in proxy.stdout], daemon=True
-    ).start()
+    lines = []
+    threading.Thread(target=lambda: [lines.append(l.rstrip()) for l in proxy.stdout], daemon=True).start()
+    return proxy, lines
+
+
+def stop(proxy):
+    proxy.terminate()
+    try:
+        proxy.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proxy.kill()
+
+
+def test_mavproxy_sees_heartbeat_and_position(tmp_path):
+    sitl = Sitl(listen=("tcpin:127.0.0.1:0",), speedup=5.0)
+    listener = mavutil.mavlink_connection(
+        "udpin:127.0.0.1:0", source_system=254, source_component=191, dialect="ardupilotmega"
+    )
+    out_port = listener.port.getsockname()[1]
+    proxy, proxy_lines = start_mavproxy(
+        tmp_path,
+        [f"--master=tcp:127.0.0.1:{sitl.ports['tcp']}", f"--out=udpout:127.0.0.1:{out_port}"],
+    )
     try:
         seen = {}
         deadline = time.time() + 40
@@ -91,11 +106,7 @@ def test_mavproxy_sees_heartbeat_and_position(tmp_path):
             time.sleep(0.2)
         assert any("Detected vehicle 1:1" in l for l in proxy_lines), "\n".join(proxy_lines)
     finally:
-        proxy.terminate()
-        try:
-            proxy.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proxy.kill()
+        stop(proxy)
         listener.close()
         sitl.stop()
     tlog = tmp_path / "mav.tlog"
@@ -125,25 +136,9 @@ def test_mavproxy_shows_the_bridges_statustext_whole(tmp_path):
     port = probe.getsockname()[1]
     probe.close()
     sitl = Sitl(speedup=5.0)
-    proxy = subprocess.Popen(
-        mavproxy_cmd()
-        + [
-            f"--master=udpin:127.0.0.1:{port}",
-            "--target-system=1",
-            "--target-component=0",
-            "--non-interactive",
-            f"--state-basedir={tmp_path}",
-            "--default-modules=mode,param,wp,cmdlong",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        stdin=subprocess.DEVNULL,
-        text=True,
-        cwd=tmp_path,
-        env={**os.environ, "MAVLINK20": "1"},
+    proxy, lines = start_mavproxy(
+        tmp_path, [f"--master=udpin:127.0.0.1:{port}", "--target-system=1", "--target-component=0"]
     )
-    lines = []
-    threading.Thread(target=lambda: [lines.append(l.rstrip()) for l in proxy.stdout], daemon=True).start()
     try:
         deadline = time.time() + 20
         while time.time() < deadline and not any("Waiting for heartbeat" in l for l in lines):
@@ -165,9 +160,5 @@ def test_mavproxy_shows_the_bridges_statustext_whole(tmp_path):
         assert any("AP: bridge: mission accepted" in l for l in shown), log
         assert any("AP: bridge: arrived" in l for l in shown), log
     finally:
-        proxy.terminate()
-        try:
-            proxy.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proxy.kill()
+        stop(proxy)
         sitl.stop()
