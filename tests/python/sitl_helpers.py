@@ -153,6 +153,12 @@ class Gcs:
     def close(self):
         self.m.close()
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
 
 def offset(lat, lon, north, east):
     """A point `north`, `east` metres from lat/lon (small offsets; spherical earth)."""

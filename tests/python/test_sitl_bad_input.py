@@ -64,14 +64,11 @@ def mode_of(gcs):
 
 def test_a_southern_home_after_a_space():
     with Sitl("--home", "-35.363261,149.165230", speedup=5.0) as s:
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             lat, lon = home_of(gcs)
             assert abs(lat + 35.363261) < 1e-6 and abs(lon - 149.165230) < 1e-6
             pos = gcs.recv("GLOBAL_POSITION_INT", timeout=5)
             assert abs(pos.lat * 1e-7 + 35.363261) < 1e-5
-        finally:
-            gcs.close()
 
 
 def test_the_bridge_takes_a_southern_home_after_a_space(tmp_path):
@@ -88,8 +85,7 @@ def test_the_bridge_takes_a_southern_home_after_a_space(tmp_path):
         )
         assert p.returncode == 0, p.stdout + p.stderr
         wps = json.loads(summary.read_text())["waypoints"]
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             gcs.m.mav.mission_request_list_send(1, 1, mav.MAV_MISSION_TYPE_MISSION)
             c = gcs.recv("MISSION_COUNT", timeout=5)
             assert c is not None, "no MISSION_COUNT"
@@ -107,14 +103,11 @@ def test_the_bridge_takes_a_southern_home_after_a_space(tmp_path):
                 want = offset(home[0], home[1], n, e)
                 assert distance_m(it.x * 1e-7, it.y * 1e-7, *want) < 0.5, (k, it, want)
             gcs.m.mav.mission_ack_send(1, 1, mav.MAV_MISSION_ACCEPTED, mav.MAV_MISSION_TYPE_MISSION)
-        finally:
-            gcs.close()
 
 
 def test_bad_mission_items_are_refused_and_nothing_is_flown():
     with Sitl(speedup=10.0) as s:
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             lat0, lon0 = home_of(gcs)
             glat, glon = offset(lat0, lon0, 30, 0)
 
@@ -157,41 +150,32 @@ def test_bad_mission_items_are_refused_and_nothing_is_flown():
             assert math.hypot(p.x, p.y) < 0.05, (p.x, p.y)
             # and a good upload right after works
             assert upload_one(gcs, item_int(e7(glat), e7(glon))) == mav.MAV_MISSION_ACCEPTED
-        finally:
-            gcs.close()
 
 
 def test_every_command_is_acknowledged():
     with Sitl(speedup=5.0) as s:
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             for cmd in (0, 1, 12345, 65535, mav.MAV_CMD_DO_FLIGHTTERMINATION):
                 assert gcs.command(cmd, 1, 2, 3) == mav.MAV_RESULT_UNSUPPORTED, cmd
                 gcs.m.mav.command_int_send(1, 1, mav.MAV_FRAME_GLOBAL, cmd, 0, 0, 0, 0, 0, 0, 0, 0, 0)
                 ack = gcs.recv("COMMAND_ACK", timeout=3, cond=lambda a, c=cmd: a.command == c)
                 assert ack is not None and ack.result == mav.MAV_RESULT_UNSUPPORTED, cmd
-        finally:
-            gcs.close()
 
 
 def test_mode_nan_and_minus_one_are_refused():
     with Sitl(speedup=5.0) as s:
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             for custom in (math.nan, -1.0, 2.5):
                 assert gcs.command(mav.MAV_CMD_DO_SET_MODE, 1, custom) == mav.MAV_RESULT_DENIED, custom
             assert gcs.command(mav.MAV_CMD_DO_SET_MODE, math.nan, 0) == mav.MAV_RESULT_DENIED
             assert mode_of(gcs) == "HOLD"
             assert gcs.command(mav.MAV_CMD_DO_SET_MODE, 1, 0) == mav.MAV_RESULT_ACCEPTED
             assert mode_of(gcs) == "MANUAL"
-        finally:
-            gcs.close()
 
 
 def test_parameters_have_ardupilot_types_and_sets_are_answered():
     with Sitl(speedup=5.0) as s:
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             def read(name):
                 gcs.m.mav.param_request_read_send(1, 1, name.encode(), -1)
                 return gcs.recv("PARAM_VALUE", timeout=2, cond=lambda p: p.param_id == name)
@@ -232,15 +216,12 @@ def test_parameters_have_ardupilot_types_and_sets_are_answered():
                 assert abs(p.param_value - stored) < 1e-6, (name, p.param_value)
             gcs.m.mav.param_set_send(1, 1, b"NO_SUCH_PARAM", 1.0, mav.MAV_PARAM_TYPE_REAL32)
             assert gcs.recv("PARAM_VALUE", timeout=1.5, cond=lambda q: q.param_id == "NO_SUCH_PARAM") is None
-        finally:
-            gcs.close()
 
 
 def test_a_collided_boat_refuses_arm_with_a_reason_until_rebooted():
     scenario = str(ROOT / "scenarios" / "paper-table2.toml")
     with Sitl(scenario, speedup=10.0) as s:
-        gcs = connect(s)
-        try:
+        with connect(s) as gcs:
             lat0, lon0 = home_of(gcs)
             glat, glon = offset(lat0, lon0, 40, 40)  # across obstacle 7 (a cone)
             ok = upload_one(gcs, lambda: gcs.m.mav.mission_item_int_send(
@@ -273,5 +254,3 @@ def test_a_collided_boat_refuses_arm_with_a_reason_until_rebooted():
             hb = gcs.recv("HEARTBEAT", timeout=5,
                           cond=lambda m: m.get_srcSystem() == 1 and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
             assert hb is not None and hb.system_status != mav.MAV_STATE_CRITICAL
-        finally:
-            gcs.close()
