@@ -23,6 +23,7 @@ use crate::gcs::plan::{MarginReport, PlannedPath};
 use crate::gcs::run::{drive, Outcome};
 use crate::gcs::session::{Control, ThrusterOutput, Until};
 use crate::output::OutputDir;
+use crate::plot;
 
 /// The paper's scene, shipped in the binary so `rescue demo` runs from anywhere.
 const PAPER_SCENE: &str = include_str!("../../../scenarios/paper-table2.toml");
@@ -401,50 +402,25 @@ fn distance_plot(
             .map(|t| (t.t_s - t0, (t.x - g.x).hypot(t.y - g.y)))
             .collect()
     };
-    let (a, b) = (series(mission), series(thrusters));
-    let tmax = a.iter().chain(&b).map(|p| p.0).fold(1.0, f64::max);
-    let dmax = a.iter().chain(&b).map(|p| p.1).fold(1.0, f64::max);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (760, 420)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "distance to the goal (wall clock of the bridge)",
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(48)
-            .build_cartesian_2d(0.0..tmax * 1.02, 0.0..dmax * 1.05)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("distance (m)")
-            .draw()
-            .map_err(plot_err)?;
-        for (s, color, name) in [
-            (a, RGBColor(220, 120, 0), "mission control"),
-            (b, RGBColor(0, 150, 60), "thruster control"),
-        ] {
-            chart
-                .draw_series(LineSeries::new(s, color.stroke_width(2)))
-                .map_err(plot_err)?
-                .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_err)?;
-        root.present().map_err(plot_err)?;
-    }
-    Ok(svg)
+    plot::line_chart(
+        "distance to the goal (wall clock of the bridge)",
+        "t (s)",
+        "distance (m)",
+        &[
+            plot::Series {
+                label: "mission control",
+                points: series(mission),
+                color: RGBColor(220, 120, 0),
+                steps: false,
+            },
+            plot::Series {
+                label: "thruster control",
+                points: series(thrusters),
+                color: RGBColor(0, 150, 60),
+                steps: false,
+            },
+        ],
+    )
 }
 
 #[cfg(test)]
