@@ -29,13 +29,7 @@ pub fn missing(view: &VehicleView) -> Vec<String> {
         return vec!["a heartbeat".into()];
     };
     let mut out = Vec::new();
-    let booting = matches!(
-        view.system_status,
-        Some(
-            MavState::MAV_STATE_UNINIT | MavState::MAV_STATE_BOOT | MavState::MAV_STATE_CALIBRATING
-        )
-    ) || (id.has_home_slot() && view.custom_mode == mode::INITIALISING);
-    if booting {
+    if view.booting() {
         out.push(format!(
             "the end of its boot (status {:?}, {})",
             view.system_status.unwrap_or(MavState::MAV_STATE_UNINIT),
@@ -108,7 +102,21 @@ mod tests {
             m[0].contains("boot") && m[0].contains("INITIALISING"),
             "{m:?}"
         );
+        // what a booting ArduPilot answers is not kept (RC3_DZ read 0 there, 30 after)
+        let dz = |value| {
+            MavMessage::PARAM_VALUE(mavlink::dialects::ardupilotmega::PARAM_VALUE_DATA {
+                param_value: value,
+                param_count: 1,
+                param_index: 0,
+                param_id: "RC3_DZ".into(),
+                param_type: mavlink::dialects::ardupilotmega::MavParamType::MAV_PARAM_TYPE_INT16,
+            })
+        };
+        v.on_message(t, &h, &dz(0.0));
+        assert_eq!(v.params.get("RC3_DZ"), None);
         v.on_message(t, &h, &hb(MavState::MAV_STATE_STANDBY, mode::HOLD));
+        v.on_message(t, &h, &dz(30.0));
+        assert_eq!(v.params.get("RC3_DZ"), Some(&30.0));
         v.on_message(
             t,
             &h,

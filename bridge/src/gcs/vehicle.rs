@@ -188,6 +188,20 @@ pub struct VehicleView {
 }
 
 impl VehicleView {
+    /// Whether the vehicle says it is still booting: system status UNINIT, BOOT or CALIBRATING,
+    /// or an ArduPilot's mode INITIALISING.
+    pub fn booting(&self) -> bool {
+        matches!(
+            self.system_status,
+            Some(
+                MavState::MAV_STATE_UNINIT
+                    | MavState::MAV_STATE_BOOT
+                    | MavState::MAV_STATE_CALIBRATING
+            )
+        ) || (self.identity.is_some_and(|id| id.has_home_slot())
+            && self.custom_mode == mode::INITIALISING)
+    }
+
     /// Sets the bridge's datum: every position from now on is about it.
     pub fn set_datum(&mut self, datum: Geodetic) {
         self.datum = Some(datum);
@@ -279,7 +293,9 @@ impl VehicleView {
                 self.telemetry.attitude_at = Some(now);
             }
             MavMessage::GPS_RAW_INT(g) => self.gps_fix = Some(g.fix_type),
-            MavMessage::PARAM_VALUE(v) if v.param_value.is_finite() => {
+            // a booting ArduPilot answers before its setup has set every default (RC1_DZ and
+            // RC3_DZ read 0 there, 30 once its RC input is set up): not kept, asked again
+            MavMessage::PARAM_VALUE(v) if v.param_value.is_finite() && !self.booting() => {
                 let name = crate::sitl::params::param_name(&v.param_id);
                 self.params.insert(name, f64::from(v.param_value));
             }

@@ -694,7 +694,18 @@ impl Vehicle {
                 } else {
                     self.params.index(&params::param_name(&m.param_id))
                 };
-                out.extend(idx.and_then(|i| self.params.message(i)));
+                let mut reply = idx.and_then(|i| self.params.message(i));
+                if let Some(Message::PARAM_VALUE(v)) = &mut reply {
+                    // as an ArduPilot Rover answers before its RC input is set up (measured:
+                    // RC1_DZ and RC3_DZ read 0 while booting, Rover's 30 after)
+                    let name = params::param_name(&v.param_id);
+                    if self.boot_phase() == BootPhase::Calibrating
+                        && matches!(name.as_str(), "RC1_DZ" | "RC3_DZ")
+                    {
+                        v.param_value = 0.0;
+                    }
+                }
+                out.extend(reply);
             }
             Message::PARAM_SET(m) if self.targets_us(m.target_system, m.target_component) => {
                 out.extend(self.param_set(&params::param_name(&m.param_id), m.param_value));
