@@ -268,11 +268,15 @@ pub fn prepare_scenario(
         Control::Thrusters if moving => None, // the moving pilot's tracking (gcs::moving)
         // the vessel file only says how the actuators are wired; what they do to the boat is
         // identified while driving (gcs::track)
-        Control::Thrusters => Some(Box::new(TrackController::new(
-            &scenario,
-            ResponseMap::generic(),
-            &vessel.unwrap_or_else(VesselParams::otter),
-        )?)),
+        // its reference planned with the obstacles inflated by --margin, as the mission's
+        Control::Thrusters => Some(Box::new(
+            TrackController::new(
+                &scenario,
+                ResponseMap::generic(),
+                &vessel.unwrap_or_else(VesselParams::otter),
+            )?
+            .with_margin(&scenario, args.margin)?,
+        )),
         Control::Mission => None,
     };
     let field = planned.field.clone();

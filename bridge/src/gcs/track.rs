@@ -561,6 +561,10 @@ pub struct TrackController {
     /// Moving harbour ([`TrackController::follow_path`]): the path is set from outside every
     /// slot, towards this goal (m) at no more than this speed (m/s); no plans of its own.
     external: Option<([f64; 2], f64)>,
+    /// The field with the obstacles inflated by the tracking tolerance
+    /// ([`TrackController::with_margin`]): the reference is planned in it where it reaches the
+    /// goal, else in the scenario's own.
+    wide: Option<FlowField>,
 }
 
 impl TrackController {
@@ -621,6 +625,7 @@ impl TrackController {
             plans: 0,
             dbg: [0.0; 4],
             external: None,
+            wide: None,
         };
         me.sched = me.schedule_of(&me.map());
         Ok(me)
@@ -686,11 +691,29 @@ impl TrackController {
         self.floor = 0;
     }
 
+    /// Plans the reference with the obstacles inflated by `margin` m, the bridge's own
+    /// tracking tolerance (as the mission's plan, [`crate::gcs::plan::plan_for_autopilot`]: the
+    /// planner keeps `D0 + margin`, a gap narrower than twice that is gone round); from where
+    /// no such way reaches the goal, the plan with the scenario's `D0`. Clearances, pockets
+    /// and the slow-downs stay measured against the real obstacles and `D0`.
+    pub fn with_margin(mut self, scenario: &Scenario, margin: f64) -> Result<Self, String> {
+        if margin > 0.0 {
+            let mut wide = scenario.clone();
+            wide.planner.d0 += margin;
+            self.wide = Some(FlowField::from_scenario(&wide).map_err(|e| e.to_string())?);
+        }
+        Ok(self)
+    }
+
     fn plan_from(&mut self, p: [f64; 2]) {
         if self.external.is_some() {
             return; // the path comes from outside (follow_path)
         }
-        let plan = planner::plan(&self.field, Vec3::new(p[0], p[1], 0.0));
+        let at = Vec3::new(p[0], p[1], 0.0);
+        let plan = match self.wide.as_ref().map(|f| planner::plan(f, at)) {
+            Some(wide) if wide.reached => wide,
+            _ => planner::plan(&self.field, at),
+        };
         let mut points = plan.points;
         let goal = self.field.goal();
         if plan.reached && points.last().is_some_and(|q| (q - goal).norm() > 1e-9) {
