@@ -579,6 +579,13 @@ impl TrackedPath {
         })
     }
 
+    /// The path's course at arc length `s` (m), searching from segment `k`: the chord over
+    /// ±0.25 m, rad.
+    pub fn course_at(&self, k: usize, s: f64) -> f64 {
+        let (a, b) = (self.at(k, s - 0.25), self.at(k, s + 0.25));
+        (b[1] - a[1]).atan2(b[0] - a[0])
+    }
+
     /// The point at arc length `s` (m), clamped to the path, searching from segment `k`.
     pub fn at(&self, mut k: usize, s: f64) -> [f64; 2] {
         let n = self.points.len();

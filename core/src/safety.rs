@@ -339,8 +339,10 @@ pub const WEATHERVANE_SPEED: f64 = 0.3;
 /// boat without a sway thruster gets no `Y`). A boat that cannot push sideways cannot hold
 /// against a current across it, so once its surge over ground is below [`WEATHERVANE_SPEED`] it
 /// turns bow or stern (the nearer) into the current, `ψ_c = atan2(-V_E, -V_N)` (mod π), with the
-/// heading loop `N = d33 r + (m22 - m11) u_r v_r + m33 (ω² e_ψ - 2ζω r)`; otherwise (and in
-/// still water) the yaw rate is damped, `N = d33 r + (m22 - m11) u_r v_r - m33 r / T`; within
+/// heading loop `N = d33 r + (m22 - m11) u_r v_r + m33 (ω² e_ψ - 2ζω r)`; otherwise, given the
+/// planned path's `course` (and faster than [`STEER_SPEED`]), the same loop holds the heading
+/// on it (a slow boat's stop is long, and should follow the path, not its tangent); otherwise
+/// (and in still water) the yaw rate is damped, `N = d33 r + (m22 - m11) u_r v_r - m33 r / T`; within
 /// the largest moment.
 pub fn brake_force(
     p: &VesselParams,
@@ -348,6 +350,7 @@ pub fn brake_force(
     s: &VesselState,
     current: [f64; 2],
     g: &HoldGains,
+    course: Option<f64>,
 ) -> [f64; 3] {
     let [u, v, r] = s.nu;
     let (sn, cs) = s.eta[2].sin_cos();
@@ -367,11 +370,20 @@ pub fn brake_force(
             e = crate::vessel::wrap_angle(e + std::f64::consts::PI);
         }
         munk + p.m33 * (g.omega * g.omega * e - 2.0 * g.zeta * g.omega * r)
+    } else if let Some(chi) = course.filter(|_| ground_speed(s) > STEER_SPEED) {
+        // Braking along the planned path: the heading kept on its course (never more than a
+        // quarter turn away), so that the stop follows the path rather than its tangent.
+        let e = crate::vessel::wrap_angle(chi - s.eta[2])
+            .clamp(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
+        munk + p.m33 * (g.omega * g.omega * e - 2.0 * g.zeta * g.omega * r)
     } else {
         munk - p.m33 * r / t
     };
     [x, y, n.clamp(-cap.max_yaw, cap.max_yaw)]
 }
+
+/// Ground speed above which the hold law steers along a given course, m/s.
+pub const STEER_SPEED: f64 = 0.05;
 
 /// Largest thruster count [`Attainable`] handles exactly.
 const ATTAINABLE_MAX: usize = 6;
@@ -578,8 +590,9 @@ pub struct StopLaw {
 }
 
 /// Predicts the motion of `s` for one slot under `tau` (body frame generalized force, N, N,
-/// N·m) and then under [`brake_force`] (as the allocation gives it, [`Attainable`]) until
-/// stopped over ground, calling `visit` with every predicted
+/// N·m) and then under [`brake_force`] (as the allocation gives it, [`Attainable`]; steered
+/// along `steer(d)`, the planned path's course `d` m further along, when given) until stopped
+/// over ground, calling `visit` with every predicted
 /// position (NED, m); stops early when `visit` returns `false`. Returns whether it ran to the
 /// end.
 #[allow(clippy::too_many_arguments)]
@@ -591,14 +604,18 @@ pub fn predict_stop(
     tau: [f64; 3],
     current: [f64; 2],
     slot: f64,
+    steer: Option<&dyn Fn(f64) -> f64>,
     mut visit: impl FnMut([f64; 2]) -> bool,
 ) -> bool {
     let cap = &law.cap;
+    let mut travelled = 0.0;
     let mut st = *s;
     let n1 = (slot / cfg.step).ceil().max(1.0);
     let h1 = slot / n1;
     for _ in 0..n1 as usize {
+        let before = [st.eta[0], st.eta[1]];
         st = rk4_step(p, &st, tau, current, h1);
+        travelled += (st.eta[0] - before[0]).hypot(st.eta[1] - before[1]);
         if !visit([st.eta[0], st.eta[1]]) {
             return false;
         }
@@ -612,10 +629,13 @@ pub fn predict_stop(
         if is_stopped(cfg, &st, current) {
             break;
         }
+        let course = steer.map(|f| f(travelled));
         let b = law
             .attainable
-            .force(brake_force(p, cap, &st, current, &hold));
+            .force(brake_force(p, cap, &st, current, &hold, course));
+        let before = [st.eta[0], st.eta[1]];
         st = rk4_step(p, &st, b, current, cfg.step);
+        travelled += (st.eta[0] - before[0]).hypot(st.eta[1] - before[1]);
         t += cfg.step;
         if !visit([st.eta[0], st.eta[1]]) {
             return false;
@@ -715,7 +735,7 @@ mod tests {
             let mut far: f64 = 0.0;
             let cfg = SafetyConfig::default();
             for _ in 0..1000 {
-                let tau = att.force(brake_force(&p, &cap, &s, current, &g));
+                let tau = att.force(brake_force(&p, &cap, &s, current, &g, None));
                 s = rk4_step(&p, &s, tau, current, 0.02);
                 far = far.max(s.eta[0].hypot(s.eta[1]));
             }
@@ -801,6 +821,7 @@ mod tests {
             [p.d11, 0.0, 0.0],
             [0.0; 2],
             0.2,
+            None,
             |q| {
                 last = q;
                 true

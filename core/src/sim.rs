@@ -1073,6 +1073,10 @@ impl Simulation {
         let n1 = (cfg.fitting.slot / cfg.safety.step).ceil().max(1.0);
         let h1 = cfg.fitting.slot / n1;
         let mut visit = 0.0;
+        let steer = self.path_course().map(|(k, s0)| {
+            let track = &self.track;
+            move |d: f64| track.course_at(k, s0 + d)
+        });
         safety::predict_stop(
             &cfg.vessel,
             &self.stop,
@@ -1081,6 +1085,7 @@ impl Simulation {
             tau,
             current,
             cfg.fitting.slot,
+            steer.as_ref().map(|f| f as &dyn Fn(f64) -> f64),
             |q| {
                 // The time of this predicted point (one slot in n1 steps, then `step` each).
                 visit += 1.0;
@@ -1110,6 +1115,21 @@ impl Simulation {
             },
         );
         enters
+    }
+
+    /// Where the boat is on the tracked path, `(segment, arc length m)`, when it is within
+    /// [`GuidanceGains::replan_deviation`] of it (the safety layer brakes along the path there).
+    fn path_course(&self) -> Option<(usize, f64)> {
+        if self.config.open_loop.is_some() {
+            return None;
+        }
+        let mut k = self.segment;
+        let u = safety::ground_speed(&self.state);
+        let pr = self
+            .track
+            .project([self.state.eta[0], self.state.eta[1]], &mut k, 0.5 + u)?;
+        (pr.cross_track.abs() <= self.config.guidance.replan_deviation)
+            .then_some((pr.segment, pr.s))
     }
 
     fn allocate(&mut self, td: [f64; 3]) -> Vec<f64> {
@@ -1170,12 +1190,16 @@ impl Simulation {
                 (td, vd) = self.guide(inputs);
                 cont = self.allocate(td);
             } else {
+                let course = self
+                    .path_course()
+                    .map(|(k, s0)| self.track.course_at(k, s0));
                 td = safety::brake_force(
                     &self.config.vessel,
                     &self.stop.cap,
                     &self.state,
                     c,
                     &self.stop.hold,
+                    course,
                 );
                 vd = [0.0; 2];
                 cont = self.allocate(td);
