@@ -580,6 +580,24 @@ impl OnlineQuantizer {
         &self.level
     }
 
+    /// The forces (N) that [`OnlineQuantizer::step`] with `demand` would hold next, without
+    /// stepping: what the thrusters will really give in the coming slot (the safety layer
+    /// predicts with it).
+    pub fn peek(&self, demand: &[f64]) -> Vec<f64> {
+        self.grids
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let d = demand
+                    .get(i)
+                    .copied()
+                    .filter(|v| v.is_finite())
+                    .unwrap_or(0.0);
+                g.force(g.nearest_level(d + self.error[i] / self.slot))
+            })
+            .collect()
+    }
+
     /// Levels held now.
     pub fn levels(&self) -> &[i32] {
         &self.level

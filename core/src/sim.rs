@@ -316,9 +316,13 @@ pub struct Simulation {
     /// The last cusp of the tracked path the boat has stopped and turned at (index + 1; 0: none).
     #[serde(default)]
     cusp_done: usize,
+    /// The escape point ([`Simulation::plan_from_boat`]) the boat, stopped below the floor, has
+    /// not yet flown out to.
+    #[serde(default)]
+    escaping: Option<[f64; 2]>,
     safety_interventions: u64,
     replans: u64,
-    /// Pose at the last slot's decision while braking (the stop is judged on the slot's mean
+    /// Pose at the last slot's decision (a braking boat's stop is judged on the slot's mean
     /// motion too).
     #[serde(default)]
     slot_pose: [f64; 3],
@@ -414,6 +418,7 @@ impl Simulation {
             braking: false,
             aligning: false,
             cusp_done: 0,
+            escaping: None,
             safety_interventions: 0,
             replans: 0,
             slot_pose: [start.x, start.y, 0.0],
@@ -444,6 +449,7 @@ impl Simulation {
             sim.plan_from_boat();
         }
         sim.state.eta[2] = heading;
+        sim.slot_pose = sim.state.eta;
         sim.replans = 0;
         sim.update_status();
         Ok(sim)
@@ -488,6 +494,12 @@ impl Simulation {
         self.segment = 0;
         self.aligning = false;
         self.cusp_done = 0;
+        // (Between the floor and the band the boat may manoeuvre, and it goes on along the plan:
+        // the Otter, turning out there on the spot, drifted back into the band.)
+        let floor = self.config.safety.floor_fraction * self.config.scenario.planner.d0;
+        self.escaping = escape
+            .filter(|_| self.clearance < floor)
+            .map(|q| [q.x, q.y]);
         self.replans += 1;
     }
 
@@ -898,6 +910,27 @@ impl Simulation {
             );
             return (out.td, [0.0; 2]);
         }
+        if let Some(q) = self.escaping {
+            // Out of the band first, straight along the escape leg (the projection and the
+            // cusp logic would cut a leg of a few centimetres and run on along the wall).
+            let d = (q[0] - pos[0]).hypot(q[1] - pos[1]);
+            if d < 0.01 || self.clearance >= self.config.scenario.planner.d0 {
+                self.escaping = None;
+            } else {
+                let chi = (q[1] - pos[1]).atan2(q[0] - pos[0]);
+                let speed = cruise.min((2.0 * self.sched.decel * d).sqrt());
+                let out = guidance::track_force(
+                    &self.config.vessel,
+                    gg,
+                    &self.state,
+                    chi,
+                    speed,
+                    inputs.current,
+                    0.0,
+                );
+                return (out.td, [speed * chi.cos(), speed * chi.sin()]);
+            }
+        }
         let la_window = 0.5 + u_now;
         let before = self.segment;
         let mut proj = self.track.project(pos, &mut self.segment, la_window);
@@ -1135,6 +1168,19 @@ impl Simulation {
         enters
     }
 
+    /// Whether the slot's command `cont` (continuous thrusts, N) lets the predicted stop enter
+    /// the band: predicted with the thrusts the quantiser will really hold in the slot
+    /// ([`OnlineQuantizer::peek`]) and the known external force.
+    fn command_enters_band(&self, cont: &[f64], inputs: &SimInputs) -> bool {
+        let f = self
+            .config
+            .vessel
+            .thrusters
+            .generalized_force(&self.quantizer.peek(cont));
+        let d = inputs.disturbance;
+        self.stop_enters_band([f[0] + d[0], f[1] + d[1], f[2] + d[2]], inputs.current)
+    }
+
     /// Where the boat is on the tracked path, `(segment, arc length m)`, when it is within
     /// [`GuidanceGains::replan_deviation`] of it (the safety layer brakes along the path there).
     fn path_course(&self) -> Option<(usize, f64)> {
@@ -1176,15 +1222,8 @@ impl Simulation {
         };
         let mut cont = self.allocate(td);
         let safety_on = self.config.safety.enabled && !self.collided;
-        if !self.braking {
-            self.slot_pose = self.state.eta;
-        }
         if safety_on && !self.braking && !self.arrived {
-            // The commanded force and the known external force (held over the prediction).
-            let f = self.config.vessel.thrusters.generalized_force(&cont);
-            let d = inputs.disturbance;
-            let tau = [f[0] + d[0], f[1] + d[1], f[2] + d[2]];
-            if self.stop_enters_band(tau, inputs.current) {
+            if self.command_enters_band(&cont, inputs) {
                 self.braking = true;
                 self.safety_interventions += 1;
             }
@@ -1200,7 +1239,6 @@ impl Simulation {
             let stopped = safety::is_stopped(&self.config.safety, &self.state, c)
                 || (safety::ground_speed(&self.state) < 2.0 * self.config.safety.stop_speed
                     && safety::is_held(&self.config.safety, moved, turned, e[2], c));
-            self.slot_pose = *e;
             if stopped && self.config.open_loop.is_none() {
                 // Stopped: plan again from here and go on (the next slot checks the new command).
                 self.braking = false;
@@ -1233,6 +1271,7 @@ impl Simulation {
         if self.collided && self.config.control == ControlMode::Boat {
             self.thrust.iter_mut().for_each(|t| *t = 0.0);
         }
+        self.slot_pose = self.state.eta;
         self.thrust_cont = cont;
         self.td = td;
         self.vd = vd;

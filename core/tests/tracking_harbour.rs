@@ -8,13 +8,12 @@
 //! `D0 - 0.05 m`, arrival, and a median time ratio (time to goal) / (plan length / cruise
 //! speed) of at most 1.5. The test prints every figure against that bar and asserts, both
 //! laws:
-//! - both vessels: no contact in any run, and every run arrives;
-//! - Otter: the bar itself: every run keeps `D0 - 0.05 m` (worst 0.457 m flow, 0.458 m LOS, with
-//!   the safety band at 0.99 `D0`), median ratio ≤ 1.5 (1.27 / 1.31);
-//! - CyberShip II: at least 0.30 m and at most 6 of the 100 runs closer than `D0 - 0.05 m`
-//!   (5 with flow, 3 with LOS; worst 0.303 / 0.306 m), its median ratio (1.60 / 1.92) printed,
-//!   not asserted. NOT the bar: the slow boat (cruise 0.26 m/s, braking 0.031 m/s²) creeps
-//!   along a wall in stop-and-go cycles inside the band.
+//! - both vessels: no contact in any run, every run arrives, and every run keeps
+//!   `D0 - 0.05 m` (worst: Otter 0.450 m flow, 0.455 m LOS; CyberShip II 0.465 / 0.465 m);
+//! - Otter: median ratio ≤ 1.5 (1.26 / 1.31);
+//! - CyberShip II: its median ratio (1.60 / 1.93) printed, not asserted: NOT the bar yet (the
+//!   slow boat, cruise 0.26 m/s, braking 0.031 m/s², turning at most 0.057 rad/s, is held to
+//!   a fraction of its cruise speed by the path's curvature and clearance).
 
 use rescue_core::guidance::GuidanceLaw;
 use rescue_core::harbour::{harbour_scene, HarbourConfig};
@@ -132,19 +131,13 @@ fn harbour_scenes_are_flown_without_contact() {
                 m.arrived == m.planned,
                 format!("{} of {} arrived", m.arrived, m.planned),
             );
-            // The bar, D0 - 0.05 on every run, for the Otter; CyberShip II (no better than
-            // 0.30 m, on at most 6 runs below the bar): see the module docs.
-            let (least, below) = if vessel.name == "otter" {
-                (d0 - 0.05, 0)
-            } else {
-                (0.30, 6)
-            };
+            // The bar, D0 - 0.05 on every run, both vessels.
             check(
-                m.worst.0 >= least,
+                m.worst.0 >= d0 - 0.05,
                 format!("flown clearance {:.3} m (seed {})", m.worst.0, m.worst.1),
             );
             check(
-                m.below_bar <= below,
+                m.below_bar == 0,
                 format!("{} runs closer than D0 - 0.05", m.below_bar),
             );
             if vessel.name == "otter" {
