@@ -141,6 +141,31 @@ pub fn ais_name(text: &str) -> String {
 }
 
 impl AisReport {
+    /// An AIS-SART's position report (status 14, no dimensions, name or heading, accurate
+    /// position, sent fresh): at `position`, drifting at `velocity` (NED, m/s; its course only
+    /// when it moves).
+    pub fn sart(mmsi: u32, position: Geodetic, velocity: [f64; 2]) -> Self {
+        let sog = velocity[0].hypot(velocity[1]);
+        Self {
+            mmsi,
+            position,
+            cog_deg: (sog > 1e-6).then(|| {
+                velocity[1]
+                    .atan2(velocity[0])
+                    .to_degrees()
+                    .rem_euclid(360.0)
+            }),
+            sog_mps: Some(sog),
+            heading_deg: None,
+            turn_rate_dps: None,
+            dimensions_m: None,
+            nav_status: AisNavStatus::AIS_NAV_STATUS_AIS_SART,
+            name: None,
+            high_accuracy: true,
+            age_s: 0.0,
+        }
+    }
+
     /// The entry as an ArduPilot forwards it: every value on its AIS grid (see the module docs),
     /// the flags saying what is valid.
     pub fn to_message(&self) -> AIS_VESSEL_DATA {
@@ -664,19 +689,7 @@ mod tests {
             for (k, worst_k) in worst.iter_mut().enumerate() {
                 let t = 60.0 * k as f64;
                 let p = truth(t);
-                let r = AisReport {
-                    mmsi: 970_010_001,
-                    position: frame.to_geodetic([p[0], p[1], 0.0]),
-                    cog_deg: Some(v[1].atan2(v[0]).to_degrees().rem_euclid(360.0)),
-                    sog_mps: Some(speed),
-                    heading_deg: None,
-                    turn_rate_dps: None,
-                    dimensions_m: None,
-                    nav_status: AisNavStatus::AIS_NAV_STATUS_AIS_SART,
-                    name: None,
-                    high_accuracy: true,
-                    age_s: 0.0,
-                };
+                let r = AisReport::sart(970_010_001, frame.to_geodetic([p[0], p[1], 0.0]), v);
                 let m = r.to_message();
                 let back = AisReport::from_message(&m).unwrap();
                 let vel = back.velocity_ned().unwrap();

@@ -7,7 +7,8 @@
 //! Judged from the boat's own truth (`sitl::harbour`): the boat came within the scenario's goal
 //! tolerance of the drifting person (the bridge estimates them from the AIS-SART's reports, a
 //! minute apart, and meets them only where its stated error bound leaves room: see
-//! `gcs::moving`), or within the bridge's arrive radius of a fixed goal, never within D0 of any
+//! `gcs::moving`), or of a fixed goal (below the autopilot's WP_RADIUS: in GUIDED the bridge
+//! steers past it and holds the boat once there), never within D0 of any
 //! vessel's hull at any instant (a lower bound over each 0.01 s physics step, both moving) nor
 //! of an obstacle, no collision. The times the bridge gives the beacon's reports are checked
 //! against the sitl's (within the error the bridge assumes of them).
@@ -31,7 +32,8 @@ fn speedup(control: Control) -> f64 {
     }
 }
 
-/// The bridge's distance to the person that counts as arrived, m.
+/// The bridge's arrive radius (a target at rest; the scenario's goal tolerance counts for the
+/// drifting person and the scenario's goal), m.
 const ARRIVE: f64 = 2.0;
 
 fn scenario_path(name: &str) -> PathBuf {
@@ -75,12 +77,10 @@ async fn fly(name: &str, control: Control) {
     let vessel = truth.min_vessel_clearance.unwrap_or(f64::INFINITY);
     let person = truth.min_target_distance.expect("distance to the person");
     let stat = s.min_clearance.unwrap_or(f64::INFINITY);
-    // a drifting person: the scenario's goal tolerance; a fixed goal: the bridge's radius
-    let within = if scenario.target.is_some() {
-        scenario.planner.goal_tolerance
-    } else {
-        ARRIVE
-    };
+    // the drifting person and the fixed goal alike: the scenario's goal tolerance (not the
+    // bridge's arrive radius, which is larger)
+    let within = scenario.planner.goal_tolerance;
+    assert!(within < ARRIVE);
     let arrived_at = o
         .events
         .iter()

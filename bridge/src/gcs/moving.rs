@@ -53,6 +53,11 @@ use crate::geo::LocalFrame;
 /// How far the path goes on straight past a meeting point with a drifting person, m.
 pub const EXTEND_PAST_M: f64 = 10.0;
 
+/// Bound on the error of a position on GLOBAL_POSITION_INT's 1e-7° grid (half its diagonal,
+/// ≤ 7.9 mm at the equator, less elsewhere; rounded up): the arrival against the goal
+/// tolerance leaves it out, m.
+pub const TELEMETRY_GRID_M: f64 = 0.01;
+
 /// Settings of the bridge's traffic picture and moving pilot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PictureConfig {
@@ -636,7 +641,16 @@ impl MovingPilot {
     }
 
     /// Re-plans from the boat (`boat` m, `vel` m/s over ground) at vehicle time `now_s` with
-    /// `picture`'s traffic and person.
+    /// `picture`'s traffic and person. The path goes on straight past a meeting point with a
+    /// drifting person and, in mission control, past the scenario's fixed goal (while the water
+    /// is D0 clear, [`extend_past`]): ArduPilot Rover's GUIDED counts a position target reached
+    /// within WP_RADIUS (2 m by default) of it or past its finish line and then loiters, so a
+    /// target at the goal would leave the boat up to WP_RADIUS short of a goal tolerance below
+    /// that; with the target beyond the goal the boat passes through it under way, the bridge
+    /// judges the arrival against the scenario's goal tolerance ([`MovingSession::goal`]) and
+    /// sets HOLD. (Not a PARAM_SET of WP_RADIUS: ArduPilot saves a set parameter to its
+    /// storage, a bridge lost before restoring it leaves every later mission with it, and a
+    /// small WP_RADIUS still counts a target reached past its finish line at any distance.)
     pub fn replan(&mut self, now_s: f64, boat: Vec2, vel: Vec2, picture: &TrafficPicture) -> &Slot {
         let vessels = picture.vessels(now_s);
         let (aim, approach) = self.aim(now_s, boat, picture);
@@ -671,8 +685,14 @@ impl MovingPilot {
         }
         let (mut points, mut clearance) = (plan.points.clone(), plan.clearance.clone());
         let mut ends = plan.reaches_aim;
-        if plan.reaches_aim && matches!(approach, Approach::Meet | Approach::Chase) {
-            // on straight past the meeting point, while the water is D0 clear
+        // Mission control's fixed goal: the autopilot stops within its WP_RADIUS of a GUIDED
+        // target (ArduPilot Rover: reached once within WP_RADIUS or past the finish line), so
+        // a goal tolerance below it is only met with the target beyond the goal; the bridge
+        // judges the arrival and holds the boat.
+        let pass_goal =
+            approach == Approach::Goal && self.track.is_none() && picture.person(now_s).is_none();
+        if plan.reaches_aim && (pass_goal || matches!(approach, Approach::Meet | Approach::Chase)) {
+            // on straight past the meeting point (or the goal), while the water is D0 clear
             let field = self.replanner.field().fixed();
             ends = !extend_past(&mut points, &mut clearance, field, self.d0, EXTEND_PAST_M);
         }
@@ -766,10 +786,14 @@ impl MovingSession {
 
     /// The goal as of the boat's last reported position (at bridge time `now` before one):
     /// where the person is estimated then (or the scenario's goal, or the operator's target),
-    /// and how near the boat must come to it to count as arrived, m. A fixed goal: within
-    /// `tolerance` (the bridge's arrive radius, as in a static run). A drifting person: within
+    /// and how near the boat must come to it to count as arrived, m. The scenario's goal:
+    /// within the scenario's goal tolerance (as `rescue simulate` judges it; in mission control
+    /// the GUIDED target lies beyond it, [`MovingPilot::replan`]). A target at rest (the
+    /// operator's, a beacon that does not move): within `tolerance` (the bridge's arrive radius,
+    /// as in a static run) less the estimate's bound. A drifting person: within
     /// the scenario's goal tolerance of where they truly are, i.e. of the estimate less its
-    /// error bound (nothing counts while the bound is larger than the tolerance).
+    /// error bound (nothing counts while the bound is larger than the tolerance). Against the
+    /// scenario's tolerance the position's own grid is left out too ([`TELEMETRY_GRID_M`]).
     pub fn goal(&self, now: Duration, tolerance: f64) -> (Vec2, f64) {
         let t = self
             .clock
@@ -777,9 +801,14 @@ impl MovingSession {
             .or_else(|| self.clock.now(now))
             .unwrap_or(0.0);
         match self.picture.person(t) {
-            Some((p, v, u)) if v[0].hypot(v[1]) > 1e-3 => (p, self.goal_tolerance - u),
+            Some((p, v, u)) if v[0].hypot(v[1]) > 1e-3 => {
+                (p, self.goal_tolerance - u - TELEMETRY_GRID_M)
+            }
             Some((p, _, u)) => (p, tolerance - u),
-            None => (self.pilot.scenario_goal(), tolerance),
+            None => (
+                self.pilot.scenario_goal(),
+                self.goal_tolerance - TELEMETRY_GRID_M,
+            ),
         }
     }
 
@@ -868,17 +897,16 @@ pub fn along(points: &[Vec2], dist: f64) -> Option<Vec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geo::Geodetic;
+    use crate::sitl::harbour::fixtures::{frame, started};
     use crate::sitl::harbour::{Harbour, SART_MMSI};
     use mavlink::dialects::ardupilotmega::MavMessage;
 
-    fn scenario(name: &str) -> Scenario {
-        let path = format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
-        Scenario::from_toml_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
-    }
-
-    fn frame() -> LocalFrame {
-        LocalFrame::new(Geodetic::new(47.261, 8.666, 406.0).unwrap())
+    /// The harbour mouth started at 0 and a picture that heard its first AIS (at 0 s).
+    fn harbour_mouth_heard_at_start() -> (Scenario, Harbour, TrafficPicture) {
+        let (sc, mut h) = started("moving-harbour-mouth.toml");
+        let mut p = TrafficPicture::new(PictureConfig::default());
+        heard(&mut h, &mut p, std::iter::once(0.0));
+        (sc, h, p)
     }
 
     /// The sitl's AIS of a harbour (started at 0) read by a picture, at times `times`.
@@ -895,9 +923,7 @@ mod tests {
 
     #[test]
     fn the_picture_predicts_the_sitls_traffic_and_person_within_ais_error() {
-        let sc = scenario("moving-harbour-mouth.toml");
-        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
-        h.start(0.0);
+        let (_, mut h) = started("moving-harbour-mouth.toml");
         let mut p = TrafficPicture::new(PictureConfig::default());
         heard(&mut h, &mut p, (0..=5500).map(|k| k as f64 * 0.01));
         assert_eq!(p.tracks().len(), 3);
@@ -925,10 +951,7 @@ mod tests {
         assert!((drift[1] - 0.51).abs() < 0.01, "{drift:?}");
         // the SART's entry sent again at 30 s with its age changed nothing (Old)
         let f = frame();
-        let mut again = crate::sitl::harbour::Harbour::from_scenario(&sc)
-            .unwrap()
-            .unwrap();
-        again.start(0.0);
+        let (_, mut again) = started("moving-harbour-mouth.toml");
         let mut q = TrafficPicture::new(PictureConfig::default());
         let first = again.due_ais(0.0, &f);
         let sart = first
@@ -952,11 +975,7 @@ mod tests {
 
     #[test]
     fn stale_tracks_time_out_and_the_operator_target_wins() {
-        let sc = scenario("moving-harbour-mouth.toml");
-        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
-        h.start(0.0);
-        let mut p = TrafficPicture::new(PictureConfig::default());
-        heard(&mut h, &mut p, std::iter::once(0.0));
+        let (_, _, mut p) = harbour_mouth_heard_at_start();
         assert_eq!(p.tracks().len(), 3);
         // the re-planner's per-vessel state goes by MMSI, the SART is no vessel
         let mmsi = |k| u64::from(crate::sitl::harbour::vessel_mmsi(k));
@@ -1003,11 +1022,7 @@ mod tests {
 
     #[test]
     fn the_pilot_aims_at_the_meeting_point_and_goes_on_past_it() {
-        let sc = scenario("moving-harbour-mouth.toml");
-        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
-        h.start(0.0);
-        let mut p = TrafficPicture::new(PictureConfig::default());
-        heard(&mut h, &mut p, std::iter::once(0.0));
+        let (sc, _, p) = harbour_mouth_heard_at_start();
         let mut pilot = MovingPilot::new(&sc, PictureConfig::default(), None).unwrap();
         assert!(pilot.due(0.0));
         let slot = pilot.replan(0.0, [8.0, 30.0], [0.0, 0.0], &p).clone();
@@ -1043,11 +1058,7 @@ mod tests {
 
     #[test]
     fn the_pilot_waits_for_the_beacons_next_report_then_meets_the_person() {
-        let sc = scenario("moving-harbour-mouth.toml");
-        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
-        h.start(0.0);
-        let mut p = TrafficPicture::new(PictureConfig::default());
-        heard(&mut h, &mut p, std::iter::once(0.0));
+        let (sc, mut h, mut p) = harbour_mouth_heard_at_start();
         let pilot = MovingPilot::new(&sc, PictureConfig::default(), None).unwrap();
         // one report: the meeting (about 58 s on) would rest on a speed on the 0.1-knot grid
         let (wait, how) = pilot.aim(0.0, [8.0, 30.0], &p);

@@ -2389,11 +2389,12 @@ mod tests {
             .iter()
             .any(|e| e.text.contains("(from the ground station)")));
         // a drifting person: within the scenario's goal tolerance (0.5 m, not the bridge's 2 m)
-        // less the estimate's error bound
+        // less the estimate's error bound and the telemetry's grid
         let (_, within) = s.goal_now(t);
         let bound = s.moving().unwrap().picture.person(0.0).unwrap().2;
+        let grid = crate::gcs::moving::TELEMETRY_GRID_M;
         assert!(
-            bound > 0.0 && (within - (0.5 - bound)).abs() < 1e-9,
+            bound > 0.0 && (within - (0.5 - bound - grid)).abs() < 1e-9,
             "{within}"
         );
     }

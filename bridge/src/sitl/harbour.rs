@@ -276,20 +276,11 @@ impl Harbour {
         } else {
             [0.0, 0.0]
         };
-        let sog = v[0].hypot(v[1]);
-        Some(AisReport {
-            mmsi: SART_MMSI,
-            position: frame.to_geodetic([p[0], p[1], 0.0]),
-            cog_deg: (sog > 1e-6).then(|| v[1].atan2(v[0]).to_degrees().rem_euclid(360.0)),
-            sog_mps: Some(sog),
-            heading_deg: None,
-            turn_rate_dps: None,
-            dimensions_m: None,
-            nav_status: AisNavStatus::AIS_NAV_STATUS_AIS_SART,
-            name: None,
-            high_accuracy: true,
-            age_s: 0.0,
-        })
+        Some(AisReport::sart(
+            SART_MMSI,
+            frame.to_geodetic([p[0], p[1], 0.0]),
+            v,
+        ))
     }
 
     /// The `AIS_VESSEL` messages due at boat time `now` (new reports, and entries forwarded
@@ -334,21 +325,39 @@ fn forward(t: &mut Transponder, now: f64) -> Option<MavMessage> {
     Some(MavMessage::AIS_VESSEL(r.to_message()))
 }
 
+/// What the harbour's tests and the bridge's moving-picture tests (`gcs::moving`) start from.
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::ais::AisReport;
-    use crate::geo::Geodetic;
-    use mavlink::dialects::ardupilotmega::AisFlags;
+pub(crate) mod fixtures {
+    use super::Harbour;
+    use crate::geo::{Geodetic, LocalFrame};
+    use rescue_core::scenario::Scenario;
 
-    fn scenario(name: &str) -> Scenario {
+    /// A shipped scenario, by file name.
+    pub fn scenario(name: &str) -> Scenario {
         let path = format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
         Scenario::from_toml_str(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
     }
 
-    fn frame() -> LocalFrame {
+    /// The tests' datum.
+    pub fn frame() -> LocalFrame {
         LocalFrame::new(Geodetic::new(47.261, 8.666, 406.0).unwrap())
     }
+
+    /// The harbour of shipped scenario `name`, its clock started at 0.
+    pub fn started(name: &str) -> (Scenario, Harbour) {
+        let sc = scenario(name);
+        let mut h = Harbour::from_scenario(&sc).unwrap().unwrap();
+        h.start(0.0);
+        (sc, h)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::{frame, scenario, started};
+    use super::*;
+    use crate::ais::AisReport;
+    use mavlink::dialects::ardupilotmega::AisFlags;
 
     fn reports(out: &[MavMessage]) -> Vec<AisReport> {
         out.iter()
@@ -439,10 +448,7 @@ mod tests {
 
     #[test]
     fn contact_with_a_vessel_and_the_truth_of_the_run() {
-        let mut h = Harbour::from_scenario(&scenario("moving-head-on.toml"))
-            .unwrap()
-            .unwrap();
-        h.start(0.0);
+        let (_, mut h) = started("moving-head-on.toml");
         // the ferry (3 m round hull) starts at (50, 0.3) southbound at 1 m/s: a boat waiting at
         // (40, 0.3) is reached when the hull's edge passes, t = 7 s
         let p = [40.0, 0.3];
