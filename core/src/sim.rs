@@ -1222,11 +1222,9 @@ impl Simulation {
         };
         let mut cont = self.allocate(td);
         let safety_on = self.config.safety.enabled && !self.collided;
-        if safety_on && !self.braking && !self.arrived {
-            if self.command_enters_band(&cont, inputs) {
-                self.braking = true;
-                self.safety_interventions += 1;
-            }
+        if safety_on && !self.braking && !self.arrived && self.command_enters_band(&cont, inputs) {
+            self.braking = true;
+            self.safety_interventions += 1;
         }
         if self.braking {
             let c = inputs.current;
