@@ -40,16 +40,16 @@
 //! the vessel model (RK4) in the known current: one slot `ΔT` under the commanded generalized
 //! force, then the hold law ([`brake_force`]: station keeping over ground, the boat turned in
 //! line with the current when it cannot push sideways), as the allocation gives it
-//! ([`Attainable`]), until the boat has stopped over ground ([`is_stopped`]), and the little
-//! drift left from there (closed form); the slot's force is the one the fitted thrust levels
-//! will really give ([`crate::fitting::OnlineQuantizer::peek`]). If the predicted
+//! ([`Attainable`]), until the boat has stopped over ground ([`is_stopped`]); the slot's force
+//! is the one the fitted thrust levels will really give
+//! ([`crate::fitting::OnlineQuantizer::peek`]). If the predicted
 //! track enters the band `band_fraction·D0` (default 0.99 `D0`) of an obstacle, the controller
 //! holds the boat instead and re-plans from where it stops (a boat stopped closer than `D0`
 //! first backs straight out to `D0` along the clearance's gradient; one stopped below the floor
 //! flies that leg before it goes on along the plan: where the guidance cut that leg of a few
-//! centimetres, CyberShip II crept along walls, 5 of 100 harbour runs below `D0 - 0.05`). A boat already inside the band may manoeuvre as long as
-//! its predicted stop keeps the floor `floor_fraction·D0` (default 0.94 `D0`), and below the
-//! floor it may come no closer. In a current across a boat without a sway thruster, band and
+//! centimetres, CyberShip II crept along walls, 5 of 100 harbour runs below `D0 - 0.05`). A
+//! boat already inside the band may manoeuvre as long as its predicted stop keeps the floor
+//! `floor_fraction·D0` (default 0.94 `D0`), and below the floor it may come no closer. In a current across a boat without a sway thruster, band and
 //! floor are lowered by the drift no stop can avoid (`|V_c| (π/2 / r_t + m22/d22)`, the turn in
 //! line), never below `D0/2` (the band).
 //!
@@ -600,8 +600,7 @@ pub struct StopLaw {
 /// Predicts the motion of `s` for one slot under `tau` (body frame generalized force, N, N,
 /// N·m) and then under [`brake_force`] (as the allocation gives it, [`Attainable`]; steered
 /// along `steer(d)`, the planned path's course `d` m further along, when given) until stopped
-/// over ground, then the rest of that stop at the closed-form stopping distance, calling `visit`
-/// with every predicted
+/// over ground, calling `visit` with every predicted
 /// position (NED, m); stops early when `visit` returns `false`. Returns whether it ran to the
 /// end.
 #[allow(clippy::too_many_arguments)]
@@ -650,16 +649,17 @@ pub fn predict_stop(
             return false;
         }
     }
-    // The rest of the stop (a boat counted as stopped may still drift a little: from
-    // `stop_speed`, 1.5 cm for CyberShip II; still moving at the horizon, more), straight on
-    // along the velocity over ground, with the closed-form stopping distance.
-    let (sn, cs) = st.eta[2].sin_cos();
-    let (vn, ve) = (cs * st.nu[0] - sn * st.nu[1], sn * st.nu[0] + cs * st.nu[1]);
-    let v = vn.hypot(ve);
-    if v > 1e-9 {
-        let d = cap.stopping_distance(p, v);
-        if !visit([st.eta[0] + d * vn / v, st.eta[1] + d * ve / v]) {
-            return false;
+    if t >= cfg.horizon {
+        // Still moving at the horizon: the rest of the stop, straight on along the velocity
+        // over ground, with the closed-form stopping distance.
+        let (sn, cs) = st.eta[2].sin_cos();
+        let (vn, ve) = (cs * st.nu[0] - sn * st.nu[1], sn * st.nu[0] + cs * st.nu[1]);
+        let v = vn.hypot(ve);
+        if v > 1e-9 {
+            let d = cap.stopping_distance(p, v);
+            if !visit([st.eta[0] + d * vn / v, st.eta[1] + d * ve / v]) {
+                return false;
+            }
         }
     }
     true

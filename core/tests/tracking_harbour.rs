@@ -9,9 +9,9 @@
 //! speed) of at most 1.5. The test prints every figure against that bar and asserts, both
 //! laws:
 //! - both vessels: no contact in any run, every run arrives, and every run keeps
-//!   `D0 - 0.05 m` (worst: Otter 0.450 m flow, 0.455 m LOS; CyberShip II 0.465 / 0.465 m);
+//!   `D0 - 0.05 m` (worst: Otter 0.450 m flow, 0.455 m LOS; CyberShip II 0.466 / 0.466 m);
 //! - Otter: median ratio ≤ 1.5 (1.26 / 1.31);
-//! - CyberShip II: its median ratio (1.60 / 1.93) printed, not asserted: NOT the bar yet (the
+//! - CyberShip II: its median ratio (1.60 / 1.92) printed, not asserted: NOT the bar yet (the
 //!   slow boat, cruise 0.26 m/s, braking 0.031 m/s², turning at most 0.057 rad/s, is held to
 //!   a fraction of its cruise speed by the path's curvature and clearance).
 
