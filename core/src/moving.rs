@@ -876,6 +876,7 @@ impl Replanner {
             points3.push(goal);
         }
         let clearance = crate::metrics::point_clearances(&points3, f.obstacles());
+        let (points3, clearance) = cut_loops(&points3, &clearance, f.obstacles(), f.config().d0);
         let points: Vec<Vec2> = points3.iter().map(|q| [q.x, q.y]).collect();
         let mut s = vec![0.0; points.len()];
         for k in 1..points.len() {
@@ -965,10 +966,100 @@ fn point_clearance(s: &MovingSample) -> f64 {
         .fold(point_clearance_static(&s.fixed), f64::min)
 }
 
+/// A loop is cut where the path comes back within this of a point it left, m ...
+pub const LOOP_RADIUS_M: f64 = 0.15;
+/// ... after at least this much arc, m.
+pub const LOOP_ARC_M: f64 = 1.0;
+
+/// The path `points` (with each point's static clearance) without its loops: where it comes
+/// back within [`LOOP_RADIUS_M`] of a point after more than [`LOOP_ARC_M`] of arc, the arc in
+/// between is cut (the latest such return within 4000 points), when the straight step across
+/// keeps D0 (`d0`) or its ends' clearance from `obstacles` (sampled every 1 cm). The static
+/// planner's streamline can dither in place at a saddle of the field before it escapes
+/// (harbour scene 4: 1100 points, 72 m of arc within 10 cm); a backbone with that arc in it
+/// strands the tracking at its cusps (the boat turns on the spot, its plans along the backbone
+/// end a few cm ahead).
+pub fn cut_loops(
+    points: &[Vec3],
+    clearance: &[f64],
+    obstacles: &[Superquadric],
+    d0: f64,
+) -> (Vec<Vec3>, Vec<f64>) {
+    let n = points.len();
+    let mut s = vec![0.0; n];
+    for k in 1..n {
+        s[k] = s[k - 1] + (points[k] - points[k - 1]).norm();
+    }
+    let (mut out, mut clr) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut i = 0;
+    while i < n {
+        out.push(points[i]);
+        clr.push(clearance.get(i).copied().unwrap_or(f64::INFINITY));
+        let back = (i + 2..n.min(i + 4000)).rev().find(|&j| {
+            s[j] - s[i] > LOOP_ARC_M && (points[j] - points[i]).norm() <= LOOP_RADIUS_M && {
+                let (a, b) = (points[i], points[j]);
+                let need = d0.min(
+                    clearance
+                        .get(i)
+                        .copied()
+                        .unwrap_or(0.0)
+                        .min(clearance.get(j).copied().unwrap_or(0.0)),
+                );
+                let m = ((b - a).norm() / 0.01).ceil().max(1.0) as usize;
+                let across: Vec<Vec3> = (1..m)
+                    .map(|k| a + (b - a) * (k as f64 / m as f64))
+                    .collect();
+                crate::metrics::point_clearances(&across, obstacles)
+                    .iter()
+                    .all(|&c| c >= need)
+            }
+        });
+        i = back.unwrap_or(i + 1);
+    }
+    (out, clr)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::traffic::track_clearance;
+
+    #[test]
+    fn a_path_that_dithers_in_place_is_cut_and_a_plain_one_kept() {
+        let obstacles: Vec<Superquadric> = Vec::new();
+        let line: Vec<Vec3> = (0..50)
+            .map(|k| Vec3::new(0.1 * k as f64, 0.0, 0.0))
+            .collect();
+        let c = vec![1.0; line.len()];
+        assert_eq!(cut_loops(&line, &c, &obstacles, 0.5).0, line);
+        // a U-turn wider than the loop radius is no loop
+        let mut u = line.clone();
+        u.extend((0..50).rev().map(|k| Vec3::new(0.1 * k as f64, 1.0, 0.0)));
+        let c = vec![1.0; u.len()];
+        assert_eq!(cut_loops(&u, &c, &obstacles, 0.5).0, u);
+        // 5 m on, 300 steps of ±5 cm back and forth drifting 1 mm each, 5 m on
+        let mut d: Vec<Vec3> = (0..50)
+            .map(|k| Vec3::new(0.1 * k as f64, 0.0, 0.0))
+            .collect();
+        for k in 0..300 {
+            let x = 5.0 + if k % 2 == 0 { 0.05 } else { -0.05 };
+            d.push(Vec3::new(x, 0.001 * k as f64, 0.0));
+        }
+        d.extend((1..50).map(|k| Vec3::new(5.0 + 0.1 * k as f64, 0.3, 0.0)));
+        let c = vec![1.0; d.len()];
+        let (cut, cc) = cut_loops(&d, &c, &obstacles, 0.5);
+        assert_eq!(cut.len(), cc.len());
+        let arc: f64 = cut.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        assert!(
+            cut.len() < 120 && arc < 11.0,
+            "{} points, {arc:.2} m",
+            cut.len()
+        );
+        assert_eq!(cut.first(), d.first());
+        assert_eq!(cut.last(), d.last());
+        // no step of the cut path is longer than the loop radius or the path's own steps
+        assert!(cut.windows(2).all(|w| (w[1] - w[0]).norm() <= 0.3));
+    }
 
     fn open_field(goal: Vec2) -> MovingField {
         MovingField::new(

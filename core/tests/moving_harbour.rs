@@ -96,6 +96,7 @@ struct Arm {
     worst_vessel: (f64, u64),
     worst_static: (f64, u64),
     times: Vec<f64>,
+    slowest: (f64, u64),
 }
 
 impl Arm {
@@ -113,6 +114,9 @@ impl Arm {
         }
         if s.arrived {
             self.times.push(s.time);
+            if s.time > self.slowest.0 {
+                self.slowest = (s.time, seed);
+            }
         }
     }
 
@@ -191,9 +195,10 @@ fn random_crossing_traffic_on_harbour_scenes() {
         ("frozen at each re-plan", &frozen),
     ] {
         eprintln!(
-            "{name}: {} runs, arrived {}, vessel contacts {}, static contacts {}, below D0 of a vessel {}, worst vessel distance {:.2} m (seed {}), worst static clearance {:.3} m (seed {}), median arrival {:.1} s",
+            "{name}: {} runs, arrived {}, vessel contacts {}, static contacts {}, below D0 of a vessel {}, worst vessel distance {:.2} m (seed {}), worst static clearance {:.3} m (seed {}), median arrival {:.1} s, slowest {:.1} s (seed {})",
             arm.runs, arm.arrived, arm.vessel_contacts, arm.static_contacts, arm.below_d0,
-            arm.worst_vessel.0, arm.worst_vessel.1, arm.worst_static.0, arm.worst_static.1, arm.median_time()
+            arm.worst_vessel.0, arm.worst_vessel.1, arm.worst_static.0, arm.worst_static.1, arm.median_time(),
+            arm.slowest.0, arm.slowest.1
         );
     }
     both_arrived.sort_by(f64::total_cmp);
