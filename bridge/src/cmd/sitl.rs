@@ -3,7 +3,8 @@
 //! ```text
 //! rescue sitl [SCENARIO] --listen udpin:127.0.0.1:14550 [--listen tcpin:127.0.0.1:5760]
 //!             [--home LAT,LON[,ALT]] [--speedup K] [--sysid N] [--vessel FILE]
-//!             [--mission-request legacy|int] [--quick-boot] [--duration S] [--quiet]
+//!             [--steering skid|regular] [--mission-request legacy|int] [--quick-boot]
+//!             [--duration S] [--quiet]
 //! rescue sitl [SCENARIO] --json-physics 127.0.0.1:9002 [--vessel FILE] [--duration S]
 //! ```
 //! With `--json-physics` the command is instead the physics backend of an ArduPilot SITL
