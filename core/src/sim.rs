@@ -39,6 +39,16 @@ const CONTACT: f64 = -1e-9;
 /// Heading error within which a boat turning on the spot after a cusp sets off again, rad.
 const ALIGNED: f64 = 0.15;
 
+/// Smallest LOS lookahead where the path is open, per metre of the vessel's turn radius at
+/// cruise `U_c / r_t` (measured on the harbour scenes: CyberShip II's LOS median time ratio
+/// 1.92 → 1.56; no effect on the Otter, whose own lookahead is longer).
+const LOOKAHEAD_PER_RADIUS: f64 = 0.85;
+
+/// Smallest LOS lookahead near walls, per metre of the vessel's turn radius at cruise (with
+/// [`LOOKAHEAD_PER_RADIUS`], CyberShip II's flow median 1.60 → 1.45; the Otter keeps
+/// [`crate::guidance::GuidanceGains::min_lookahead`]).
+const MIN_LOOKAHEAD_PER_RADIUS: f64 = 0.3;
+
 /// Who moves the boat.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlMode {
@@ -993,13 +1003,26 @@ impl Simulation {
         // Lookahead Δ = T_Δ U, T_Δ at least 4/ω so that the cross-track loop (ė ≈ -U e/Δ) stays
         // well slower than the heading loop; shrunk with the curvature ahead (no more than half
         // the turn radius) and the clearance ahead (no more than twice it); where it shrinks the
-        // speed follows, U ≤ ω Δ / 4.
+        // speed follows, U ≤ ω Δ / 4. A vessel whose turn radius at cruise `R = U_c / r_t` is
+        // large (CyberShip II: ~4.7 m; the Otter ~1.2 m) gets a lookahead of at least
+        // `LOOKAHEAD_PER_RADIUS · R` where the path is open and `MIN_LOOKAHEAD_PER_RADIUS · R`
+        // near walls: a path-following loop tighter than the hull can turn makes it weave (its
+        // sway dies out slowly), and the `U ≤ ω Δ / 4` coupling holds it to a crawl there.
         let om = guidance::heading_omega(&self.config.vessel, gg);
-        let t_la = gg.lookahead_time.max(4.0 / om);
+        let radius = self.sched.cruise / self.sched.turn_rate.max(1e-9);
+        let la_max = gg.lookahead.max(LOOKAHEAD_PER_RADIUS * radius);
+        let la_min = gg
+            .min_lookahead
+            .max(MIN_LOOKAHEAD_PER_RADIUS * radius)
+            .min(la_max);
+        let t_la = gg
+            .lookahead_time
+            .max(4.0 / om)
+            .max(LOOKAHEAD_PER_RADIUS / self.sched.turn_rate.max(1e-9));
         let la = (t_la * u_sched.max(0.3 * cruise))
-            .clamp(gg.min_lookahead, gg.lookahead)
-            .min((0.5 / kappa.max(1e-9)).max(gg.min_lookahead))
-            .min((2.0 * clear).max(gg.min_lookahead));
+            .clamp(la_min, la_max)
+            .min((0.5 / kappa.max(1e-9)).max(la_min))
+            .min((2.0 * clear).max(la_min));
         let mut speed = u_sched.min(0.25 * om * la);
         let mut align_course = None;
         if self.aligning {
