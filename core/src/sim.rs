@@ -40,12 +40,13 @@ const CONTACT: f64 = -1e-9;
 const ALIGNED: f64 = 0.15;
 
 /// Smallest LOS lookahead where the path is open, per metre of the vessel's turn radius at
-/// cruise `U_c / r_t` (measured on the harbour scenes: CyberShip II's LOS median time ratio
-/// 1.92 → 1.56; no effect on the Otter, whose own lookahead is longer).
+/// cruise `U_c / r_t` (measured on the harbour scenes, with [`MIN_LOOKAHEAD_PER_RADIUS`]:
+/// CyberShip II's median time ratio 1.60 → 1.42 flow, 1.92 → 1.55 LOS; no effect on the Otter,
+/// whose own lookahead is longer).
 const LOOKAHEAD_PER_RADIUS: f64 = 0.85;
 
-/// Smallest LOS lookahead near walls, per metre of the vessel's turn radius at cruise (with
-/// [`LOOKAHEAD_PER_RADIUS`], CyberShip II's flow median 1.60 → 1.45; the Otter keeps
+/// Smallest LOS lookahead near walls, per metre of the vessel's turn radius at cruise (alone:
+/// CyberShip II's median 1.60 → 1.48 flow, 1.92 → 1.62 LOS; the Otter keeps
 /// [`crate::guidance::GuidanceGains::min_lookahead`]).
 const MIN_LOOKAHEAD_PER_RADIUS: f64 = 0.3;
 
@@ -1004,7 +1005,7 @@ impl Simulation {
         // well slower than the heading loop; shrunk with the curvature ahead (no more than half
         // the turn radius) and the clearance ahead (no more than twice it); where it shrinks the
         // speed follows, U ≤ ω Δ / 4. A vessel whose turn radius at cruise `R = U_c / r_t` is
-        // large (CyberShip II: ~4.7 m; the Otter ~1.2 m) gets a lookahead of at least
+        // large (CyberShip II: 4.6 m; the Otter 1.2 m) gets a lookahead of at least
         // `LOOKAHEAD_PER_RADIUS · R` where the path is open and `MIN_LOOKAHEAD_PER_RADIUS · R`
         // near walls: a path-following loop tighter than the hull can turn makes it weave (its
         // sway dies out slowly), and the `U ≤ ω Δ / 4` coupling holds it to a crawl there.
