@@ -69,6 +69,51 @@ pub mod stream {
     }
 }
 
+/// The parameters an ArduPilot's RC override goes through, read by name like [`WpNav::PARAMS`]:
+/// the steering and throttle dead zones (µs about trim 1500), the functions of servo outputs
+/// 1 and 3 (26 ground steering and 70 throttle on a regular-steering rover or boat, 73/74
+/// throttle left/right on a skid-steering one) and how it reads pilot steering while reversing.
+pub const RC_PARAMS: [&str; 5] = [
+    "RC1_DZ",
+    "RC3_DZ",
+    "SERVO1_FUNCTION",
+    "SERVO3_FUNCTION",
+    "PILOT_STEER_TYPE",
+];
+
+/// Whether an ArduPilot Rover in MANUAL turns the RC steering round while the throttle is
+/// negative, as read in its source: the pilot input is mirrored when the throttle input is
+/// negative (Mode::get_pilot_input, PILOT_STEER_TYPE 0 default or 2 "reversed when backing
+/// up") and again when the slew-limited throttle's sign differs from the input's
+/// (Mode::get_pilot_desired_steering_and_throttle); a regular-steering vehicle's output
+/// mirrors it once more when the throttle is negative (AP_MotorsUGV::output_regular, "reverse
+/// steering direction when backing up"). Net, with the default: a **skid-steering** vehicle's
+/// motors get the steering mirrored, a regular-steering one's rudder (the motorboat) gets it
+/// as sent; with PILOT_STEER_TYPE 3 ("unchanged") the other way round. Unread parameters:
+/// Rover's defaults (SERVO1 26, SERVO3 70, PILOT_STEER_TYPE 0). Two-paddle input
+/// (PILOT_STEER_TYPE 1) is not what the bridge sends.
+pub fn mirrors_when_reversing(param: impl Fn(&str) -> Option<f64>) -> bool {
+    let unchanged = param("PILOT_STEER_TYPE").unwrap_or(0.0) == 3.0;
+    skid_steering(&param) != unchanged
+}
+
+/// Whether an ArduPilot Rover turns the steering of this RC override round
+/// ([`mirrors_when_reversing`]): its throttle `chan3` µs is below trim − dead zone `dz3`,
+/// i.e. negative after the dead zone (RC_Channel::pwm_to_angle_dz).
+pub fn steering_mirrored(param: impl Fn(&str) -> Option<f64>, chan3: u16, dz3: f64) -> bool {
+    f64::from(chan3) < 1500.0 - dz3 && mirrors_when_reversing(param)
+}
+
+/// Whether an ArduPilot Rover steers by skid (a servo output with throttle left 73 and one
+/// with throttle right 74 among SERVO1/SERVO3_FUNCTION; unread: Rover's defaults 26 and 70,
+/// regular steering).
+pub fn skid_steering(param: impl Fn(&str) -> Option<f64>) -> bool {
+    let f1 = param("SERVO1_FUNCTION").unwrap_or(26.0);
+    let f3 = param("SERVO3_FUNCTION").unwrap_or(70.0);
+    let has = |f: f64| f1 == f || f3 == f;
+    has(73.0) && has(74.0)
+}
+
 /// Who steers the boat.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -319,6 +364,9 @@ pub struct SessionReport {
     pub refusals: u32,
     /// Thruster commands sent.
     pub thruster_commands: u64,
+    /// RC overrides whose steering (ch1) was sent mirrored because the throttle (ch3) was
+    /// below the dead zone on an ArduPilot that turns it round then ([`steering_mirrored`]).
+    pub steering_mirrored: u64,
     /// Smallest clearance of the telemetry track to an obstacle, m.
     pub min_clearance_m: Option<f64>,
     /// Closest approach to the goal, m.
@@ -721,8 +769,8 @@ impl Session {
         if ardupilot {
             // how its waypoint navigation cuts corners (gcs::corner): asked by name, an
             // unknown name gets no answer
-            // and the RC dead zones its RC override goes through
-            for name in WpNav::PARAMS.into_iter().chain(["RC1_DZ", "RC3_DZ"]) {
+            // and the RC dead zones and servo functions its RC override goes through
+            for name in WpNav::PARAMS.into_iter().chain(RC_PARAMS) {
                 if !self.view.params.contains_key(name) {
                     out.push(MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
                         param_index: -1,
@@ -1078,10 +1126,19 @@ impl Session {
                         (1500.0 + f.signum() * (dz + f.abs() * (400.0 - dz))).round() as u16
                     }
                 };
+                let dz3 = dz("RC3_DZ");
+                let chan3_raw = pwm(c.surge, dz3);
+                let mut chan1_raw = pwm(c.yaw, dz("RC1_DZ"));
+                let params = &self.view.params;
+                if ardupilot && steering_mirrored(|n| params.get(n).copied(), chan3_raw, dz3) {
+                    // the autopilot mirrors it back: the rudder gets what was meant
+                    chan1_raw = 3000 - chan1_raw;
+                    self.report.steering_mirrored += 1;
+                }
                 MavMessage::RC_CHANNELS_OVERRIDE(RC_CHANNELS_OVERRIDE_DATA {
-                    chan1_raw: pwm(c.yaw, dz("RC1_DZ")),
+                    chan1_raw,
                     chan2_raw: u16::MAX, // UINT16_MAX: leave this channel alone
-                    chan3_raw: pwm(c.surge, dz("RC3_DZ")),
+                    chan3_raw,
                     chan4_raw: u16::MAX,
                     chan5_raw: u16::MAX,
                     chan6_raw: u16::MAX,
@@ -2605,6 +2662,39 @@ mod tests {
             let zero = if rc { (1500, 1500) } else { (0, 0) };
             assert_eq!(last, zero, "stopped at the goal");
         }
+    }
+
+    #[test]
+    fn steering_is_sent_mirrored_where_ardupilot_turns_it_round() {
+        let params = |f1: f64, f3: f64, pilot: Option<f64>| {
+            move |n: &str| match n {
+                "SERVO1_FUNCTION" => Some(f1),
+                "SERVO3_FUNCTION" => Some(f3),
+                "PILOT_STEER_TYPE" => pilot,
+                _ => None,
+            }
+        };
+        // skid steering (73 / 74, either way round), PILOT_STEER_TYPE default: mirrored once
+        // the throttle input is negative, i.e. below 1500 - dz; at 1470 it is still 0
+        for skid in [params(73.0, 74.0, None), params(74.0, 73.0, Some(2.0))] {
+            assert!(steering_mirrored(skid, 1469, 30.0));
+            assert!(!steering_mirrored(skid, 1470, 30.0));
+            assert!(!steering_mirrored(skid, 1700, 30.0));
+        }
+        assert!(steering_mirrored(params(73.0, 74.0, Some(0.0)), 1200, 0.0));
+        // regular steering (the motorboat, and Rover's defaults when nothing was read): the
+        // two mirrorings of the pilot input and the one of output_regular cancel
+        assert!(!steering_mirrored(params(26.0, 70.0, None), 1100, 30.0));
+        assert!(!steering_mirrored(|_: &str| None, 1100, 30.0));
+        // one skid motor is not skid steering
+        assert!(!steering_mirrored(params(73.0, 70.0, None), 1100, 30.0));
+        // PILOT_STEER_TYPE 3 (unchanged when backing up): only output_regular mirrors
+        assert!(steering_mirrored(params(26.0, 70.0, Some(3.0)), 1100, 30.0));
+        assert!(!steering_mirrored(
+            params(73.0, 74.0, Some(3.0)),
+            1100,
+            30.0
+        ));
     }
 
     fn operator_command(command: MavCmd, p1: f32, p2: f32) -> MavMessage {
