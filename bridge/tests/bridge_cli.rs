@@ -1,10 +1,7 @@
 //! `rescue bridge` and `rescue demo` as a user runs them: exit codes, messages, files.
 
-use std::process::Command;
-
-fn rescue() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rescue"))
-}
+mod common;
+use common::{refused, rescue};
 
 fn scene() -> String {
     format!(
@@ -31,25 +28,21 @@ fn bad_input_exits_2_naming_what_is_wrong() {
         (vec![scene(), "--timeout".into(), "0".into()], "--timeout"),
     ];
     for (args, needle) in cases {
-        let out = rescue()
-            .arg("bridge")
-            .args(&args)
-            .arg("--summary")
-            .arg(&summary)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-        assert!(!summary.exists(), "nothing written on bad input");
+        refused(
+            rescue()
+                .arg("bridge")
+                .args(&args)
+                .arg("--summary")
+                .arg(&summary),
+            &[needle],
+            Some(&summary),
+        );
     }
-    let out = rescue()
-        .args(["bridge", "--home", "91,0"])
-        .arg(scene())
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("latitude"));
+    refused(
+        rescue().args(["bridge", "--home", "91,0"]).arg(scene()),
+        &["latitude"],
+        None,
+    );
 }
 
 #[test]
@@ -94,12 +87,11 @@ fn unmet_until_exits_1_with_a_summary() {
 fn demo_rejects_bad_options_and_leaves_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("demo");
-    let out = rescue()
-        .args(["demo", "--speedup", "0", "--out"])
-        .arg(&out_dir)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--speedup"));
-    assert!(!out_dir.exists());
+    refused(
+        rescue()
+            .args(["demo", "--speedup", "0", "--out"])
+            .arg(&out_dir),
+        &["--speedup"],
+        Some(&out_dir),
+    );
 }

@@ -3,7 +3,7 @@
 //! one.
 
 mod common;
-use common::{rescue, scenario};
+use common::{refused, rescue, scenario};
 
 #[test]
 fn sitl_takes_a_southern_home_after_a_space() {
@@ -42,12 +42,11 @@ fn sitl_takes_a_southern_home_after_a_space() {
         String::from_utf8_lossy(&out.stderr)
     );
     // still a clear error for a bad value
-    let out = rescue()
-        .args(["sitl", "--home", "-95,10", "--duration", "0.3"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--home"));
+    refused(
+        rescue().args(["sitl", "--home", "-95,10", "--duration", "0.3"]),
+        &["--home"],
+        None,
+    );
 }
 
 #[test]
@@ -55,23 +54,20 @@ fn bridge_and_plan_take_negative_values_after_a_space() {
     let tmp = tempfile::tempdir().unwrap();
     // bridge: parsing succeeds and planning runs; the vehicle address is refused afterwards
     // (bad input, exit 2), which shows --home itself was understood
-    let out = rescue()
-        .arg("bridge")
-        .arg(scenario("paper-table2.toml"))
-        .args([
-            "--home",
-            "-35.363261,149.165230",
-            "--vehicle",
-            "serial:/dev/x",
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("--vehicle") && !stderr.contains("unexpected argument"),
-        "{stderr}"
+    let stderr = refused(
+        rescue()
+            .arg("bridge")
+            .arg(scenario("paper-table2.toml"))
+            .args([
+                "--home",
+                "-35.363261,149.165230",
+                "--vehicle",
+                "serial:/dev/x",
+            ]),
+        &["--vehicle"],
+        None,
     );
+    assert!(!stderr.contains("unexpected argument"), "{stderr}");
     let out = rescue()
         .arg("plan")
         .arg(scenario("paper-table2.toml"))

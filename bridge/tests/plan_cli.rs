@@ -1,7 +1,7 @@
 //! `rescue plan` as a user runs it: exit codes, outputs, nothing written on bad input.
 
 mod common;
-use common::{rescue, run_ok, scenario};
+use common::{refused, rescue, run_ok, scenario};
 
 #[test]
 fn paper_scene_is_reached_and_files_are_written() {
@@ -59,18 +59,16 @@ fn bad_input_exits_2_and_writes_nothing() {
     ];
     for (i, (extra, needle)) in cases.into_iter().enumerate() {
         let out = tmp.path().join(format!("bad{i}"));
-        let o = rescue()
-            .arg("plan")
-            .arg(scenario("paper-table2.toml"))
-            .args(&extra)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
-        assert!(err.contains(needle), "{extra:?}: {err}");
-        assert!(!out.exists(), "{extra:?}: nothing written");
+        refused(
+            rescue()
+                .arg("plan")
+                .arg(scenario("paper-table2.toml"))
+                .args(&extra)
+                .arg("--out")
+                .arg(&out),
+            &[needle],
+            Some(&out),
+        );
     }
     // A malformed file: the message names the file and what is wrong in it (the key, the line).
     let bad = tmp.path().join("bad.toml");
@@ -86,17 +84,11 @@ fn bad_input_exits_2_and_writes_nothing() {
         ),
     ] {
         std::fs::write(&bad, text).unwrap();
-        let o = rescue()
-            .arg("plan")
-            .arg(&bad)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
-        assert!(needles.iter().all(|n| err.contains(n)), "{text}: {err}");
-        assert!(!out.exists(), "{text}: nothing written");
+        refused(
+            rescue().arg("plan").arg(&bad).arg("--out").arg(&out),
+            &needles,
+            Some(&out),
+        );
     }
 }
 

@@ -2,7 +2,7 @@
 //! the files, the exit codes.
 
 mod common;
-use common::{rescue, run_ok, scenario, summary};
+use common::{refused, rescue, run_ok, scenario, summary};
 
 #[test]
 fn paper_scene_reached_from_all_four_starts_without_touching() {
@@ -99,22 +99,24 @@ fn time_limit_gives_exit_1_with_files() {
 fn bad_input_exits_2_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("bad");
-    for args in [
-        vec!["--control", "sideways"],
-        vec!["--dt", "-1"],
-        vec!["--slot", "0.05"],
-        vec!["--vessel", "/nonexistent/boat.toml"],
+    for (args, needles) in [
+        (vec!["--control", "sideways"], ["--control", "sideways"]),
+        (vec!["--dt=-1"], ["--dt", "-1"]),
+        (vec!["--slot", "0.05"], ["slot 0.05", "dt 0.02"]),
+        (
+            vec!["--vessel", "/nonexistent/boat.toml"],
+            ["/nonexistent/boat.toml", "No such file"],
+        ),
     ] {
-        let o = rescue()
-            .arg("simulate")
-            .arg(scenario("paper-table2.toml"))
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert_eq!(o.status.code(), Some(2), "{args:?}");
-        assert!(!String::from_utf8_lossy(&o.stderr).is_empty());
-        assert!(!out.exists(), "{args:?}");
+        refused(
+            rescue()
+                .arg("simulate")
+                .arg(scenario("paper-table2.toml"))
+                .args(&args)
+                .arg("--out")
+                .arg(&out),
+            &needles,
+            Some(&out),
+        );
     }
 }

@@ -35,6 +35,22 @@ pub fn run_ok(command: &str, name: &str, out: &Path) {
     );
 }
 
+/// Runs `cmd` as a user who gave it bad input: asserts exit 2 (bad input), that stderr holds
+/// every one of `needles` (what is wrong: the file, the key, the value), and that nothing was
+/// written at `out`; returns stderr.
+pub fn refused(cmd: &mut Command, needles: &[&str], out: Option<&Path>) -> String {
+    let o = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{cmd:?}: no {n:?} in: {err}");
+    }
+    if let Some(out) = out {
+        assert!(!out.exists(), "{cmd:?}: wrote {}", out.display());
+    }
+    err
+}
+
 /// The `summary.json` that `rescue simulate` wrote into `out`.
 pub fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
