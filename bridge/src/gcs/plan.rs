@@ -263,19 +263,32 @@ pub fn plan_waypoints(scenario: &Scenario, cfg: &DecimateConfig) -> Result<Plann
 /// own `D0` in `field`. Returns the plan (its metrics are the real obstacles' either way) and
 /// the distance the planner kept, m.
 pub fn plan_for_autopilot(scenario: &Scenario, field: &FlowField, margin: f64) -> (Plan, f64) {
+    let wide = inflated_field(scenario, margin).ok().flatten();
+    let (p, inflated) = plan_inflated_first(wide.as_ref(), field, scenario.start_vec());
     let d0 = scenario.planner.d0;
-    let start = scenario.start_vec();
-    if margin > 0.0 {
-        let mut wide = scenario.clone();
-        wide.planner.d0 = d0 + margin;
-        if let Ok(f) = FlowField::from_scenario(&wide) {
-            let p = plan(&f, start);
-            if p.reached {
-                return (p, d0 + margin);
-            }
-        }
+    (p, if inflated { d0 + margin } else { d0 })
+}
+
+/// The field of `scenario` with the obstacles inflated by `margin` m (the planner's `D0`
+/// raised to `D0 + margin`, every other setting the scenario's); `None` for a margin of 0.
+pub fn inflated_field(scenario: &Scenario, margin: f64) -> Result<Option<FlowField>, String> {
+    if margin <= 0.0 {
+        return Ok(None);
     }
-    (plan(field, start), d0)
+    let mut wide = scenario.clone();
+    wide.planner.d0 += margin;
+    FlowField::from_scenario(&wide)
+        .map(Some)
+        .map_err(|e| e.to_string())
+}
+
+/// The plan from `at` in the inflated field `wide` where it reaches the goal, else in `field`;
+/// and whether it is the inflated one.
+pub fn plan_inflated_first(wide: Option<&FlowField>, field: &FlowField, at: Vec3) -> (Plan, bool) {
+    match wide.map(|f| plan(f, at)) {
+        Some(p) if p.reached => (p, true),
+        _ => (plan(field, at), false),
+    }
 }
 
 /// The waypoints of a plan that reached the goal of `scenario` in `field` (see

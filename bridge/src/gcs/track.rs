@@ -56,7 +56,6 @@
 
 use rescue_core::flow::FlowField;
 use rescue_core::guidance::{arrival_ramp, GuidanceGains, TrackedPath};
-use rescue_core::planner;
 use rescue_core::safety::SpeedSchedule;
 use rescue_core::scenario::Scenario;
 use rescue_core::vessel::{wrap_angle, VesselParams};
@@ -697,11 +696,7 @@ impl TrackController {
     /// no such way reaches the goal, the plan with the scenario's `D0`. Clearances, pockets
     /// and the slow-downs stay measured against the real obstacles and `D0`.
     pub fn with_margin(mut self, scenario: &Scenario, margin: f64) -> Result<Self, String> {
-        if margin > 0.0 {
-            let mut wide = scenario.clone();
-            wide.planner.d0 += margin;
-            self.wide = Some(FlowField::from_scenario(&wide).map_err(|e| e.to_string())?);
-        }
+        self.wide = crate::gcs::plan::inflated_field(scenario, margin)?;
         Ok(self)
     }
 
@@ -710,10 +705,7 @@ impl TrackController {
             return; // the path comes from outside (follow_path)
         }
         let at = Vec3::new(p[0], p[1], 0.0);
-        let plan = match self.wide.as_ref().map(|f| planner::plan(f, at)) {
-            Some(wide) if wide.reached => wide,
-            _ => planner::plan(&self.field, at),
-        };
+        let (plan, _) = crate::gcs::plan::plan_inflated_first(self.wide.as_ref(), &self.field, at);
         let mut points = plan.points;
         let goal = self.field.goal();
         if plan.reached && points.last().is_some_and(|q| (q - goal).norm() > 1e-9) {
@@ -1249,7 +1241,7 @@ mod tests {
         let mut c =
             TrackController::new(&sc, ResponseMap::generic(), &VesselParams::otter()).unwrap();
         let start = [-7.34, -0.04];
-        let plan = planner::plan(&field, Vec3::new(start[0], start[1], 0.0));
+        let plan = rescue_core::planner::plan(&field, Vec3::new(start[0], start[1], 0.0));
         let raw: Vec<[f64; 2]> = plan.points.iter().map(|q| [q.x, q.y]).collect();
         let raw_clear: Vec<f64> = plan.points.iter().map(|q| field.clearance(q)).collect();
         let before = TrackedPath::new(raw, raw_clear, plan.reached, &c.sched, &c.guide);

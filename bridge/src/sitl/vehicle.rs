@@ -348,7 +348,6 @@ struct BootState {
     phase: BootPhase,
 }
 
-/// PWM (µs) → [-1, 1] about 1500 over ±400.
 /// An RC pulse (1100-1900 µs about 1500) as -1..1 with ArduPilot's dead zone `dz` µs about the
 /// trim (`RCn_DZ`, 30 on Rover's steering and throttle): `RC_Channel::pwm_to_angle_dz` maps
 /// `trim + dz .. max` onto `0 .. 1`, and a pulse within `dz` of the trim to 0.
