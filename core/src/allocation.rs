@@ -10,6 +10,17 @@
 //! `P`, `A` and `b` depend only on the vessel: [`Allocator`] builds the solver once (presolve off
 //! so that clarabel accepts data updates) and each call only rewrites `q`.
 //!
+//! **Sway weight.** The rows of `‖Bτ - T_d‖²` are in N (X, Y) and N·m (N). For a layout that
+//! can push sideways (a tunnel thruster), the sway row is weighted by `W_Y = (N_max / Y_max)²`
+//! (m², [`sway_weight`]), `N_max`, `Y_max` the largest yaw moment and sway force the thrusters
+//! give ([`crate::safety::Capability`]): a sway error then counts in N·m like a yaw error of
+//! the same share of its capability, `min ‖W^½ (Bτ - T_d)‖² + ε‖τ‖²`. Without it a bow
+//! thruster, which gives yaw only together with sway, was held back by the sway the guidance
+//! asks to be 0: CyberShip II (`W_Y` = 0.30 m²) turned on the spot at 0.024 rad/s with 0.3 rad of
+//! heading error (main propellers only, 0.04 of its 0.22 N·m), and took 1.50 times the plan's
+//! time on the harbour scenes with LOS; weighted, 1.45 (see `core/tests/tracking_harbour.rs`).
+//! The paper's layout has no sway row (`B`'s second row is 0, eq 13): `W_Y = 1`, eq 14 as it is.
+//!
 //! Clarabel's interior-point answer is then *polished* by a primal active-set method started
 //! from it. This matters: `H` has the eigenvalue `ε` along `B`'s null space, where the objective
 //! is so flat that clarabel's default stopping rule can leave `τ` several centinewtons from the
@@ -77,6 +88,8 @@ pub struct Allocator {
     b: DMatrix<f64>,
     /// `H = BᵀB + εI`, n × n.
     h: DMatrix<f64>,
+    /// `√W_Y` ([`sway_weight`]), m: the sway row of `B` and of `T_d` is scaled by it.
+    sway_scale: f64,
     /// Cholesky factor of `H` for the unconstrained minimiser.
     h_chol: nalgebra::linalg::Cholesky<f64, nalgebra::Dyn>,
     solver: DefaultSolver<f64>,
@@ -92,6 +105,45 @@ impl std::fmt::Debug for Allocator {
             .field("lower", &self.lower)
             .field("upper", &self.upper)
             .finish_non_exhaustive()
+    }
+}
+
+/// The weight `W_Y = (N_max / Y_max)²` (m²) of the sway row in the allocation (module docs) of
+/// `layout`; 1 for a layout that cannot push sideways (or cannot yaw).
+pub fn sway_weight(layout: &ThrusterLayout) -> f64 {
+    let limits: Vec<(f64, f64)> = layout
+        .min_thrust()
+        .into_iter()
+        .zip(layout.max_thrust())
+        .collect();
+    let cap = crate::safety::Capability::of_layout(layout, &limits);
+    if cap.max_sway > 0.0 && cap.max_yaw > 0.0 {
+        (cap.max_yaw / cap.max_sway).powi(2)
+    } else {
+        1.0
+    }
+}
+
+/// `B` with its sway row scaled by `√W_Y` ([`sway_weight`]), and `√W_Y` (m).
+fn weighted_configuration(layout: &ThrusterLayout) -> (DMatrix<f64>, f64) {
+    let mut b = layout.configuration_matrix();
+    let w = sway_weight(layout);
+    let scale = w.sqrt();
+    if w != 1.0 {
+        for c in 0..b.ncols() {
+            b[(1, c)] *= scale;
+        }
+    }
+    (b, scale)
+}
+
+/// `T_d` with its sway component scaled by `scale` (`√W_Y`, m), non-finite components 0.
+fn weighted_demand(td: [f64; 3], scale: f64) -> [f64; 3] {
+    let td = td.map(|v| if v.is_finite() { v } else { 0.0 });
+    if scale == 1.0 {
+        td
+    } else {
+        [td[0], scale * td[1], td[2]]
     }
 }
 
@@ -123,7 +175,7 @@ impl Allocator {
         layout.validate("allocation")?;
         check_positive(|| "allocation regularization ε".into(), epsilon)?;
         let n = layout.len();
-        let b = layout.configuration_matrix();
+        let (b, sway_scale) = weighted_configuration(layout);
         let h = b.transpose() * &b + DMatrix::identity(n, n) * epsilon;
         // Upper triangle of P in CSC, all entries kept (explicit zeros too) so that the
         // sparsity pattern never depends on the layout's numbers.
@@ -172,6 +224,7 @@ impl Allocator {
             upper,
             b,
             h,
+            sway_scale,
             h_chol,
             solver,
             q,
@@ -196,12 +249,13 @@ impl Allocator {
         self.fast_path = on;
     }
 
-    /// Allocates the desired generalized force `td = [X N, Y N, N N·m]` (eq 14, regularized).
-    /// Non-finite components of `td` are treated as 0.
+    /// Allocates the desired generalized force `td = [X N, Y N, N N·m]` (eq 14, regularized,
+    /// sway weighted: module docs). Non-finite components of `td` are treated as 0.
     pub fn allocate(&mut self, td: [f64; 3]) -> Allocation {
         let td = td.map(|v| if v.is_finite() { v } else { 0.0 });
         let n = self.layout.len();
-        let btd = self.b.transpose() * DVector::from_row_slice(&td);
+        let wtd = weighted_demand(td, self.sway_scale);
+        let btd = self.b.transpose() * DVector::from_row_slice(&wtd);
         if self.fast_path {
             let t = self.h_chol.solve(&btd);
             if (0..n).all(|i| t[i] >= self.lower[i] && t[i] <= self.upper[i]) {
@@ -428,9 +482,9 @@ pub fn allocate_by_enumeration(
     if n == 0 || n > 8 || epsilon.is_nan() || epsilon <= 0.0 {
         return None;
     }
-    let b = layout.configuration_matrix();
+    let (b, scale) = weighted_configuration(layout);
     let h = b.transpose() * &b + DMatrix::identity(n, n) * epsilon;
-    let c = b.transpose() * DVector::from_row_slice(&td);
+    let c = b.transpose() * DVector::from_row_slice(&weighted_demand(td, scale));
     let (lo, hi) = (layout.min_thrust(), layout.max_thrust());
     let mut best: Option<(f64, Vec<f64>)> = None;
     for code in 0..3usize.pow(n as u32) {
@@ -489,8 +543,56 @@ mod tests {
     /// Objective of the regularized eq 14.
     fn objective(layout: &ThrusterLayout, eps: f64, td: [f64; 3], t: &[f64]) -> f64 {
         let f = layout.generalized_force(t);
-        (0..3).map(|k| (f[k] - td[k]).powi(2)).sum::<f64>()
+        let w = [1.0, sway_weight(layout), 1.0];
+        (0..3).map(|k| w[k] * (f[k] - td[k]).powi(2)).sum::<f64>()
             + eps * t.iter().map(|x| x * x).sum::<f64>()
+    }
+
+    #[test]
+    fn sway_weight_is_the_square_of_yaw_over_sway_capability() {
+        assert_eq!(
+            sway_weight(&otter()),
+            1.0,
+            "the paper's layout has no sway row"
+        );
+        // CyberShip II: mains at ±0.055 m (+0.75 / -0.4 N), bow 0.3875 m ahead (±0.4 N).
+        let l = crate::vessel::VesselParams::cybership2().thrusters;
+        let n_max: f64 = 0.055 * 0.75 + 0.055 * 0.4 + 0.3875 * 0.4;
+        let w = sway_weight(&l);
+        assert!((w - (n_max / 0.4).powi(2)).abs() < 1e-12, "{w}");
+        assert!((w - 0.297).abs() < 1e-3, "{w}");
+    }
+
+    #[test]
+    fn a_bow_thruster_is_used_for_yaw() {
+        // A turn on the spot that also asks for no sway (the guidance's hold): the unweighted
+        // eq 14 left the bow idle (0.013 N) and gave 0.047 N·m, from the mains; weighted, the
+        // bow helps turn the boat (at the price of sway, which only the bow can give): more
+        // than the mains can give at all, 0.055 m × (0.75 + 0.4) N = 0.063 N·m.
+        let l = crate::vessel::VesselParams::cybership2().thrusters;
+        let td = [-0.05, -0.05, 0.21];
+        let mut a = Allocator::new(&l, DEFAULT_EPSILON).unwrap();
+        let r = a.allocate(td);
+        let o = allocate_by_enumeration(&l, DEFAULT_EPSILON, td).unwrap();
+        for i in 0..3 {
+            assert!((r.thrust[i] - o[i]).abs() < 1e-6, "{r:?} vs {o:?}");
+        }
+        assert!(r.thrust[2] > 0.1, "bow thrust {r:?}");
+        assert!(r.achieved[2] > 0.08, "yaw moment {r:?}");
+        // It is the weighted optimum: no box point sampled does better.
+        let best = objective(&l, DEFAULT_EPSILON, td, &r.thrust);
+        for k in 0..2000 {
+            let p: Vec<f64> = l
+                .thrusters
+                .iter()
+                .enumerate()
+                .map(|(i, th)| {
+                    let s = ((k * 7 + i * 13) % 50) as f64 / 49.0;
+                    -th.max_reverse + s * (th.max_forward + th.max_reverse)
+                })
+                .collect();
+            assert!(objective(&l, DEFAULT_EPSILON, td, &p) >= best - 1e-9);
+        }
     }
 
     #[test]

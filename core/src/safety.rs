@@ -99,11 +99,17 @@ impl Capability {
     /// thruster, N): e.g. the fitting's level grids, whose extreme levels can fall short of the
     /// thrusters' limits.
     pub fn with_limits(p: &VesselParams, limits: &[(f64, f64)]) -> Self {
+        Self::of_layout(&p.thrusters, limits)
+    }
+
+    /// The capability of the thrusters `layout` held to `limits` (`(lowest, highest)` thrust
+    /// per thruster, N).
+    pub fn of_layout(layout: &crate::thrusters::ThrusterLayout, limits: &[(f64, f64)]) -> Self {
         let mut xp = 0.0;
         let mut xm = 0.0;
         let (mut np, mut nm) = (0.0, 0.0);
         let (mut yp, mut ym) = (0.0, 0.0);
-        for (t, &(lo, hi)) in p.thrusters.thrusters.iter().zip(limits) {
+        for (t, &(lo, hi)) in layout.thrusters.iter().zip(limits) {
             let b = t.column();
             let (f, r) = (hi.max(0.0), (-lo).max(0.0));
             xp += (b[0] * f).max(-b[0] * r);
@@ -396,18 +402,26 @@ pub const STEER_SPEED: f64 = 0.05;
 /// Largest thruster count [`Attainable`] handles exactly.
 const ATTAINABLE_MAX: usize = 6;
 
+fn unit_weight() -> f64 {
+    1.0
+}
+
 /// The generalized force the allocation (eq 14, regularized) gives for a demand `T_d` within
 /// the thrusters' fitted ranges: `B τ*` with `τ* = argmin ‖Bτ - T_d‖² + ε‖τ‖²` over the box,
 /// solved exactly by its active set (each thruster free, at its lower or its upper limit; the
 /// last set found is tried first, then all `3^n`). The safety layer predicts with it, so that
 /// a demand the thrusters cannot meet together (CyberShip II's bow thruster asked for sway and
-/// yaw at once) is predicted as what the boat will really get. Without thrusters (or with
-/// more than six) the demand is returned unchanged.
+/// yaw at once) is predicted as what the boat will really get. The sway row is weighted as in
+/// the allocator, `W_Y` ([`crate::allocation::sway_weight`], from the thrusters' own limits).
+/// Without thrusters (or with more than six) the demand is returned unchanged.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Attainable {
     /// Columns of `B`.
     columns: Vec<[f64; 3]>,
-    /// `H = BᵀB + εI`, row-major n × n.
+    /// The allocation's sway weight `W_Y`, m².
+    #[serde(default = "unit_weight")]
+    sway_weight: f64,
+    /// `H = BᵀWB + εI`, `W = diag(1, W_Y, 1)`, row-major n × n.
     h: Vec<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
@@ -426,15 +440,20 @@ impl Attainable {
         if n == 0 || n > ATTAINABLE_MAX || limits.len() != n {
             return Self::default();
         }
+        let sway_weight = crate::allocation::sway_weight(&p.thrusters);
+        let w = [1.0, sway_weight, 1.0];
         let mut h = vec![0.0; n * n];
         for i in 0..n {
             for j in 0..n {
-                h[i * n + j] = (0..3).map(|k| columns[i][k] * columns[j][k]).sum::<f64>()
+                h[i * n + j] = (0..3)
+                    .map(|k| w[k] * columns[i][k] * columns[j][k])
+                    .sum::<f64>()
                     + if i == j { epsilon } else { 0.0 };
             }
         }
         Self {
             columns,
+            sway_weight,
             h,
             lower: limits.iter().map(|l| l.0).collect(),
             upper: limits.iter().map(|l| l.1).collect(),
@@ -450,7 +469,7 @@ impl Attainable {
         }
         let mut c = [0.0; ATTAINABLE_MAX];
         for (i, col) in self.columns.iter().enumerate() {
-            c[i] = col[0] * td[0] + col[1] * td[1] + col[2] * td[2];
+            c[i] = col[0] * td[0] + self.sway_weight * col[1] * td[1] + col[2] * td[2];
         }
         let t = self
             .candidate(self.last.get(), &c)
