@@ -93,7 +93,8 @@ pub struct GuidanceGains {
     pub lookahead_time: f64,
     /// Smallest LOS lookahead `Δ_min`, m.
     pub min_lookahead: f64,
-    /// Heading error at and beyond which the boat turns on the spot (no surge), rad.
+    /// Heading error at and beyond which the boat turns on the spot (no surge), rad. (The
+    /// simulation's law lowers it for a vessel with a large turn radius: [`spot_turn_angle`].)
     pub spot_turn: f64,
     /// Flow guidance: clearance (of the boat and of the path ahead) beyond which the boat may
     /// follow the flow's direction instead of holding the planned path, m.
@@ -364,6 +365,20 @@ pub fn track_force(
     out
 }
 
+/// The heading error beyond which a vessel with the speed schedule `sched` turns on the spot,
+/// rad: [`GuidanceGains::spot_turn`] `e_s`, but no more than `acos(1 - δ/R)` with the turn
+/// radius at cruise `R = U_c / r_t` (m) and the drift `δ` (m) a turn under way may cost. A boat
+/// that turns through `e` at cruise at its usable turn rate `r_t` flies an arc of radius `R`
+/// and ends up `R (1 - cos e)` off the line of its new course, on the outside of the turn; a
+/// hull with a large turn radius (CyberShip II: 4.6 m, with `δ` = 0.25 m turns on the spot
+/// beyond 0.33 rad) had better stop and turn. For the Otter (`R` = 1.2 m: 0.67 rad) the gain's
+/// 0.4 rad stays.
+pub fn spot_turn_angle(g: &GuidanceGains, sched: &crate::safety::SpeedSchedule, drift: f64) -> f64 {
+    let radius = sched.cruise / sched.turn_rate.max(1e-9);
+    g.spot_turn
+        .min((1.0 - drift / radius.max(1e-9)).max(-1.0).acos())
+}
+
 /// Turn within ±0.5 m beyond which a corner at the end of a leg that runs at an obstacle is a
 /// cusp ([`TrackedPath`]), rad.
 pub const KINK_TURN: f64 = std::f64::consts::FRAC_PI_4;
@@ -371,6 +386,16 @@ pub const KINK_TURN: f64 = std::f64::consts::FRAC_PI_4;
 /// Fall of clearance per metre of path (over the last 0.5 m) beyond which a leg runs at an
 /// obstacle ([`KINK_TURN`]).
 pub const KINK_APPROACH: f64 = 0.5;
+
+/// Half-window of the curvature that the speed limit `U_lim = min(U_c, r_t/|κ|)` of a
+/// [`TrackedPath`] is taken over, per metre of the vessel's turn radius at cruise
+/// `R = U_c / r_t` (m/m; never less than the 0.5 m of [`TrackedPath::curvature`]). A hull whose
+/// turn radius is several metres does not fly a kink of the path: its lookahead (at least
+/// `0.3 R` near walls, [`crate::sim`]) rounds it over a few metres, so the speed it needs there
+/// is the one of the curvature averaged over about that length, not of the kink itself.
+/// CyberShip II: `R` = 4.6 m, window ±0.92 m; the Otter (`R` = 1.2 m) keeps ±0.5 m, unchanged
+/// (for any Otter cruise below 2.15 m/s).
+pub const LIMIT_WINDOW_PER_RADIUS: f64 = 0.2;
 
 /// A planned path prepared for tracking: points, arc length, clearance, curvature and the
 /// speed each point allows.
@@ -439,17 +464,8 @@ impl TrackedPath {
         let mut cusp = std::mem::take(&mut path.cusp);
         let mut turn = vec![0.0_f64; n];
         for k in 1..n.saturating_sub(1) {
-            let b = path.points[k];
-            let a = path.at(k, path.s[k] - w);
-            let c = path.at(k, path.s[k] + w);
-            let (l1, l2) = (
-                (b[0] - a[0]).hypot(b[1] - a[1]),
-                (c[0] - b[0]).hypot(c[1] - b[1]),
-            );
-            if l1 > 1e-9 && l2 > 1e-9 {
-                let th =
-                    wrap_angle((c[1] - b[1]).atan2(c[0] - b[0]) - (b[1] - a[1]).atan2(b[0] - a[0]));
-                path.curvature[k] = 2.0 * th / (l1 + l2);
+            if let Some((th, kappa)) = path.turn_within(k, w) {
+                path.curvature[k] = kappa;
                 // A turn of more than a right angle within ±w (a trap's dead end, the way back
                 // out of it) is a cusp: the boat stops there and turns on the spot.
                 cusp[k] = th.abs() > std::f64::consts::FRAC_PI_2;
@@ -471,7 +487,7 @@ impl TrackedPath {
                         ds > 1e-9 && (path.clearance[j] - path.clearance[k]) / ds > KINK_APPROACH;
                 }
                 // The turn at the point itself, between its two segments.
-                let (p0, p2) = (path.points[k - 1], path.points[k + 1]);
+                let (p0, b, p2) = (path.points[k - 1], path.points[k], path.points[k + 1]);
                 turn[k] = wrap_angle(
                     (p2[1] - b[1]).atan2(p2[0] - b[0]) - (b[1] - p0[1]).atan2(b[0] - p0[0]),
                 )
@@ -498,13 +514,23 @@ impl TrackedPath {
             }
             k = end + 1;
         }
-        let (curvature, clearance) = (&path.curvature, &path.clearance);
+        // The speed limit's curvature over `±w_l`, `w_l = max(w, LIMIT_WINDOW_PER_RADIUS · R)`
+        // with the turn radius at cruise `R = U_c / r_t` (see [`LIMIT_WINDOW_PER_RADIUS`]).
+        let radius = sched.cruise / sched.turn_rate.max(1e-9);
+        let w_l = w.max(LIMIT_WINDOW_PER_RADIUS * radius);
+        let limit_curvature = |k: usize| {
+            if w_l > w {
+                path.turn_within(k, w_l).map_or(0.0, |(_, kappa)| kappa)
+            } else {
+                path.curvature[k]
+            }
+        };
         let mut limit: Vec<f64> = (0..n)
             .map(|k| {
                 if cusp[k] {
                     0.0
                 } else {
-                    sched.limit(curvature[k], clearance_factor(clearance[k], g))
+                    sched.limit(limit_curvature(k), clearance_factor(path.clearance[k], g))
                 }
             })
             .collect();
@@ -514,6 +540,24 @@ impl TrackedPath {
         path.limit = limit;
         path.cusp = cusp;
         path
+    }
+
+    /// The turn `θ` (rad, positive to starboard) at point `k` between the path's points `w` m
+    /// before and after it (along the path), and the curvature `κ = 2θ/(|AB| + |BC|)` (1/m) of
+    /// that triangle `A B C`; `None` where either side is shorter than 1 nm (the ends).
+    fn turn_within(&self, k: usize, w: f64) -> Option<(f64, f64)> {
+        let b = self.points[k];
+        let a = self.at(k, self.s[k] - w);
+        let c = self.at(k, self.s[k] + w);
+        let (l1, l2) = (
+            (b[0] - a[0]).hypot(b[1] - a[1]),
+            (c[0] - b[0]).hypot(c[1] - b[1]),
+        );
+        (l1 > 1e-9 && l2 > 1e-9).then(|| {
+            let th =
+                wrap_angle((c[1] - b[1]).atan2(c[0] - b[0]) - (b[1] - a[1]).atan2(b[0] - a[0]));
+            (th, 2.0 * th / (l1 + l2))
+        })
     }
 
     /// The first cusp after segment `k` within `ahead` m of arc length `s_b`, if any.
@@ -882,6 +926,66 @@ mod tests {
             s = rk4_step(p, &s, out.td, [0.0; 2], dt);
         }
         s
+    }
+
+    #[test]
+    fn spot_turn_angle_follows_the_turn_radius() {
+        let g = GuidanceGains::default();
+        let sp = crate::safety::ScheduleParams::default();
+        // The Otter at 1 m/s: R = 1.16 m, acos(1 - 0.25/R) = 0.67 rad > 0.4: the gain stays.
+        let otter = crate::safety::SpeedSchedule::new(&VesselParams::otter(), 1.0, 1.0, &sp);
+        assert_eq!(spot_turn_angle(&g, &otter, 0.25), g.spot_turn);
+        // CyberShip II: R = U_c / r_t ≈ 4.7 m, so R (1 - cos e_s) = 0.25 m at e_s ≈ 0.33 rad.
+        let cs2 = crate::safety::SpeedSchedule::new(&VesselParams::cybership2(), 1.0, 1.0, &sp);
+        let radius = cs2.cruise / cs2.turn_rate;
+        let e = spot_turn_angle(&g, &cs2, 0.25);
+        assert!(
+            (radius * (1.0 - e.cos()) - 0.25).abs() < 1e-12,
+            "{e} rad, R {radius} m"
+        );
+        assert!(e > 0.3 && e < 0.36, "{e}");
+        // No drift allowed: never turn under way; a tiny radius: the gain.
+        assert_eq!(spot_turn_angle(&g, &cs2, 0.0), 0.0);
+        assert_eq!(spot_turn_angle(&g, &otter, 10.0), g.spot_turn);
+    }
+
+    #[test]
+    fn limit_window_grows_with_the_turn_radius() {
+        // A 30° kink: the Otter's limit sees it over ±0.5 m, CyberShip II's over ±0.2 R, so its
+        // limit there is higher than `r_t` over the kink's own curvature.
+        let a = std::f64::consts::FRAC_PI_6;
+        let mut pts: Vec<[f64; 2]> = (0..=100).map(|i| [0.1 * i as f64, 0.0]).collect();
+        pts.extend((1..=100).map(|i| [10.0 + 0.1 * i as f64 * a.cos(), 0.1 * i as f64 * a.sin()]));
+        let n = pts.len();
+        let g = GuidanceGains::default();
+        let sp = crate::safety::ScheduleParams::default();
+        let k = 100;
+        for (p, widened) in [
+            (VesselParams::otter(), false),
+            (VesselParams::cybership2(), true),
+        ] {
+            let sched = crate::safety::SpeedSchedule::new(&p, 1.0, 1.0, &sp);
+            let t = TrackedPath::new(pts.clone(), vec![f64::INFINITY; n], true, &sched, &g);
+            let own = sched.limit(t.curvature[k], 1.0);
+            let radius = sched.cruise / sched.turn_rate;
+            let w = (LIMIT_WINDOW_PER_RADIUS * radius).max(0.5);
+            // The triangle over ±w around the kink, both sides on straight legs (length w):
+            // κ = 2θ/(w + w) = θ/w.
+            let expect = sched.limit(a / w, 1.0);
+            assert!(
+                (t.limit[k] - expect).abs() < 1e-9,
+                "{}: {} vs {expect}",
+                p.name,
+                t.limit[k]
+            );
+            assert_eq!(
+                t.limit[k] > own,
+                widened,
+                "{}: {} vs {own}",
+                p.name,
+                t.limit[k]
+            );
+        }
     }
 
     #[test]

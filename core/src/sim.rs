@@ -50,6 +50,13 @@ const LOOKAHEAD_PER_RADIUS: f64 = 0.85;
 /// [`crate::guidance::GuidanceGains::min_lookahead`]).
 const MIN_LOOKAHEAD_PER_RADIUS: f64 = 0.3;
 
+/// The drift a turn under way may cost, per metre of `D0`, m/m: the boat turns on the spot
+/// beyond the heading error at which turning at cruise would set it further than that off its
+/// new course ([`guidance::spot_turn_angle`]). Half of `D0`: a path that keeps `D0` so stays clear
+/// of the `D0/2` band. (Measured on the harbour scenes with
+/// [`guidance::LIMIT_WINDOW_PER_RADIUS`]: CyberShip II 0.4 → 0.33 rad; the Otter keeps 0.4.)
+const TURN_DRIFT_PER_D0: f64 = 0.5;
+
 /// Who moves the boat.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlMode {
@@ -900,6 +907,18 @@ impl Simulation {
         self.contact_ref = ([rest.x, rest.y], self.flow.clearance(&rest));
     }
 
+    /// The guidance gains the tracking law flies with: the configured ones, turning on the spot
+    /// beyond the vessel's [`guidance::spot_turn_angle`] for a drift of
+    /// `TURN_DRIFT_PER_D0 · D0`.
+    fn tracking_gains(&self) -> GuidanceGains {
+        let gg = &self.config.guidance;
+        let drift = TURN_DRIFT_PER_D0 * self.config.scenario.planner.d0;
+        GuidanceGains {
+            spot_turn: guidance::spot_turn_angle(gg, &self.sched, drift),
+            ..gg.clone()
+        }
+    }
+
     /// The guidance's desired force and over-ground velocity for this slot.
     fn guide(&mut self, inputs: &SimInputs) -> ([f64; 3], [f64; 2]) {
         let gg = &self.config.guidance;
@@ -932,7 +951,7 @@ impl Simulation {
                 let speed = cruise.min((2.0 * self.sched.decel * d).sqrt());
                 let out = guidance::track_force(
                     &self.config.vessel,
-                    gg,
+                    &self.tracking_gains(),
                     &self.state,
                     chi,
                     speed,
@@ -1087,10 +1106,9 @@ impl Simulation {
             j += 1;
         }
         let r_ff = (u_now * self.track.curvature[j]).clamp(-0.5, 0.5);
-        let gg = &self.config.guidance;
         let out = guidance::track_force(
             &self.config.vessel,
-            gg,
+            &self.tracking_gains(),
             &self.state,
             course,
             speed,

@@ -9,12 +9,12 @@
 //! speed) of at most 1.5. The test prints every figure against that bar and asserts, both
 //! laws:
 //! - both vessels: no contact in any run, every run arrives, and every run keeps
-//!   `D0 - 0.05 m` (worst: Otter 0.450 m flow, 0.455 m LOS; CyberShip II 0.464 / 0.463 m);
-//! - Otter: median ratio ≤ 1.5 (1.26 / 1.31);
-//! - CyberShip II: median ratio ≤ 1.5 with flow (1.42); with LOS (1.55) printed, not
-//!   asserted: NOT the bar yet (the slow boat, cruise 0.26 m/s, braking 0.031 m/s², turning at
-//!   most 0.057 rad/s, is held to a fraction of its cruise speed by the path's curvature and
-//!   clearance; its lookahead grows with its turn radius, see `sim.rs`).
+//!   `D0 - 0.05 m` (worst: Otter 0.450 m flow, 0.455 m LOS; CyberShip II 0.469 / 0.469 m);
+//! - both vessels: median ratio ≤ 1.5 (Otter 1.26 / 1.31; CyberShip II 1.37 / 1.45: the slow
+//!   boat, cruise 0.26 m/s, braking 0.031 m/s², turning at most 0.057 rad/s, flies with a
+//!   lookahead and a speed limit's curvature that grow with its turn radius, turns on the spot
+//!   beyond 0.33 rad, and its bow thruster is allocated for yaw: see `sim.rs`, `guidance.rs`,
+//!   `allocation.rs`).
 
 use rescue_core::guidance::GuidanceLaw;
 use rescue_core::harbour::{harbour_scene, HarbourConfig};
@@ -141,13 +141,10 @@ fn harbour_scenes_are_flown_without_contact() {
                 m.below_bar == 0,
                 format!("{} runs closer than D0 - 0.05", m.below_bar),
             );
-            // (CyberShip II with LOS, 1.55, is not held to it: not the bar yet.)
-            if vessel.name == "otter" || law == GuidanceLaw::Flow {
-                check(
-                    m.median_ratio <= 1.5,
-                    format!("median time ratio {:.2}", m.median_ratio),
-                );
-            }
+            check(
+                m.median_ratio <= 1.5,
+                format!("median time ratio {:.2}", m.median_ratio),
+            );
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
