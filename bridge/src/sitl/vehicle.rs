@@ -682,7 +682,7 @@ impl Vehicle {
             Message::PARAM_REQUEST_LIST(m)
                 if self.targets_us(m.target_system, m.target_component) =>
             {
-                out.extend((0..self.params.len()).filter_map(|i| self.params.message(i)));
+                out.extend((0..self.params.len()).filter_map(|i| self.param_message(i)));
             }
             Message::PARAM_REQUEST_READ(m)
                 if self.targets_us(m.target_system, m.target_component) =>
@@ -693,18 +693,7 @@ impl Vehicle {
                 } else {
                     self.params.index(&params::param_name(&m.param_id))
                 };
-                let mut reply = idx.and_then(|i| self.params.message(i));
-                if let Some(Message::PARAM_VALUE(v)) = &mut reply {
-                    // as an ArduPilot Rover answers before its RC input is set up (measured:
-                    // RC1_DZ and RC3_DZ read 0 while booting, Rover's 30 after)
-                    let name = params::param_name(&v.param_id);
-                    if self.boot_phase() == BootPhase::Calibrating
-                        && matches!(name.as_str(), "RC1_DZ" | "RC3_DZ")
-                    {
-                        v.param_value = 0.0;
-                    }
-                }
-                out.extend(reply);
+                out.extend(idx.and_then(|i| self.param_message(i)));
             }
             Message::PARAM_SET(m) if self.targets_us(m.target_system, m.target_component) => {
                 out.extend(self.param_set(&params::param_name(&m.param_id), m.param_value));
@@ -1323,6 +1312,22 @@ impl Vehicle {
     }
 
     // ---------------------------------------------------------------- parameters
+
+    /// PARAM_VALUE of parameter `index` as the vehicle answers it now, to a PARAM_REQUEST_READ
+    /// and a PARAM_REQUEST_LIST alike: as an ArduPilot Rover answers before its RC input is set
+    /// up (measured: RC1_DZ and RC3_DZ read 0 while booting, Rover's 30 after).
+    fn param_message(&self, index: usize) -> Option<Message> {
+        let mut reply = self.params.message(index);
+        if let Some(Message::PARAM_VALUE(v)) = &mut reply {
+            let name = params::param_name(&v.param_id);
+            if self.boot_phase() == BootPhase::Calibrating
+                && matches!(name.as_str(), "RC1_DZ" | "RC3_DZ")
+            {
+                v.param_value = 0.0;
+            }
+        }
+        reply
+    }
 
     /// The parameter table.
     pub fn params(&self) -> &ParamTable {
@@ -2783,6 +2788,57 @@ mod tests {
             ack_result(&out, MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN),
             MavResult::MAV_RESULT_FAILED
         );
+    }
+
+    #[test]
+    fn dead_zones_read_zero_while_calibrating_by_read_and_by_list() {
+        let mut cfg = VehicleConfig::new(Geodetic::new(47.2610, 8.6660, 406.0).unwrap());
+        cfg.boot = BootConfig::ardupilot();
+        let mut v = Vehicle::new(cfg, VesselState::default()).unwrap();
+        let dead_zones = |v: &mut Vehicle| {
+            let read = ["RC1_DZ", "RC3_DZ"].map(|name| {
+                let out = v.handle(
+                    Duration::ZERO,
+                    GCS,
+                    &Message::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+                        param_index: -1,
+                        target_system: 1,
+                        target_component: 1,
+                        param_id: name.into(),
+                    }),
+                );
+                match out.as_slice() {
+                    [Message::PARAM_VALUE(p)] => p.param_value,
+                    other => panic!("{name}: {other:?}"),
+                }
+            });
+            let list = v.handle(
+                Duration::ZERO,
+                GCS,
+                &Message::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                }),
+            );
+            let listed = ["RC1_DZ", "RC3_DZ"].map(|name| {
+                list.iter()
+                    .find_map(|m| match m {
+                        Message::PARAM_VALUE(p) if params::param_name(&p.param_id) == name => {
+                            Some(p.param_value)
+                        }
+                        _ => None,
+                    })
+                    .unwrap_or_else(|| panic!("{name} not listed"))
+            });
+            (read, listed)
+        };
+        assert_eq!(v.boot_phase(), BootPhase::Calibrating);
+        assert_eq!(dead_zones(&mut v), ([0.0; 2], [0.0; 2]));
+        for k in 0..60 {
+            v.step(Duration::from_secs_f64(k as f64 * 0.1), 0.1);
+        }
+        assert!(v.boot_phase() > BootPhase::Calibrating);
+        assert_eq!(dead_zones(&mut v), ([30.0; 2], [30.0; 2]));
     }
 
     #[test]
