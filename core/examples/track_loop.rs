@@ -7,6 +7,9 @@
 //! cargo run --release -p rescue-core --example track_loop -- paper [flow|los|both] [otter|cybership2]
 //! cargo run --release -p rescue-core --example track_loop -- harbour FIRST COUNT [flow|los|both] [otter|cybership2] [-v]
 //! ```
+//!
+//! `CURRENT=1`: in the paper test's 0.3 m/s cross current with the 150 N push at 31-33 s;
+//! `PUSH_AT=t1,t2,...` (with `CURRENT=1`): every run once per push start time `t_i` (s).
 
 use rescue_core::guidance::GuidanceLaw;
 use rescue_core::harbour::{harbour_scene, HarbourConfig};
@@ -44,7 +47,7 @@ struct Flown {
     at: (f64, [f64; 3]),
 }
 
-fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
+fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw, push_shift: f64) -> Flown {
     let mut cfg = SimConfig::new(sc, vessel.clone()).unwrap();
     cfg.guidance.law = law;
     // GAINS=name=value,...: tuning overrides of the guidance gains.
@@ -84,7 +87,7 @@ fn fly(sc: Scenario, vessel: &VesselParams, law: GuidanceLaw) -> Flown {
     let current = std::env::var("CURRENT").is_ok_and(|v| v == "1");
     let inputs = move |t: f64| {
         if current {
-            SimInputs::cross_current_and_push(t)
+            SimInputs::cross_current_and_push(t - push_shift)
         } else {
             SimInputs::default()
         }
@@ -137,7 +140,7 @@ fn main() {
         Some("cybership2") => VesselParams::cybership2(),
         _ => VesselParams::otter(),
     };
-    let runs: Vec<(String, Scenario)> = if harbour {
+    let scenes: Vec<(String, Scenario)> = if harbour {
         let first: u64 = pos.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
         let count: u64 = pos.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
         let hc = HarbourConfig::default();
@@ -150,9 +153,26 @@ fn main() {
             .map(|(n, t)| (n.to_string(), Scenario::from_toml_str(t, n).unwrap()))
             .collect()
     };
+    // (Scene, push shift s): the push moved to start at each `PUSH_AT` time.
+    let runs: Vec<(String, Scenario, f64)> = match std::env::var("PUSH_AT") {
+        Ok(v) if !v.is_empty() => {
+            let at: Vec<f64> = v
+                .split(',')
+                .map(|x| x.parse().expect("PUSH_AT: numbers"))
+                .collect();
+            scenes
+                .iter()
+                .flat_map(|(n, sc)| {
+                    at.iter()
+                        .map(move |t| (format!("{n} push at {t} s"), sc.clone(), t - 31.0))
+                })
+                .collect()
+        }
+        _ => scenes.into_iter().map(|(n, sc)| (n, sc, 0.0)).collect(),
+    };
     for law in laws {
         let results: Vec<(String, Flown)> = std::thread::scope(|s| {
-            let chunks: Vec<&[(String, Scenario)]> =
+            let chunks: Vec<&[(String, Scenario, f64)]> =
                 runs.chunks(runs.len().div_ceil(2).max(1)).collect();
             let handles: Vec<_> = chunks
                 .into_iter()
@@ -160,7 +180,7 @@ fn main() {
                     let v = &vessel;
                     s.spawn(move || {
                         c.iter()
-                            .map(|(n, sc)| (n.clone(), fly(sc.clone(), v, law)))
+                            .map(|(n, sc, sh)| (n.clone(), fly(sc.clone(), v, law, *sh)))
                             .collect::<Vec<_>>()
                     })
                 })

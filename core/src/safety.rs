@@ -393,6 +393,86 @@ pub fn brake_force(
 /// Ground speed above which the hold law steers along a given course, m/s.
 pub const STEER_SPEED: f64 = 0.05;
 
+/// Smallest `|e_x · n|` (the cosine between the hull's axis and the way out `n`) that
+/// [`drive_out_heading`] turns to: a hull nearer to parallel with the wall is turned first, no
+/// further than to this (60°, ahead or astern), so that the boat does not run along the wall
+/// faster than it leaves it.
+pub const DRIVE_OUT_COS: f64 = 0.5;
+
+/// The heading [`drive_out`] holds: `heading` (rad, the one the boat has) turned no further
+/// than to within `acos(`[`DRIVE_OUT_COS`]`)` of the way out `n` (rad, `outward`) or of `-n`,
+/// whichever is nearer (ahead or astern).
+pub fn drive_out_heading(heading: f64, outward: f64) -> f64 {
+    use std::f64::consts::PI;
+    let reach = DRIVE_OUT_COS.acos();
+    let e = crate::vessel::wrap_angle(heading - outward);
+    crate::vessel::wrap_angle(if e.abs() <= 0.5 * PI {
+        outward + e.clamp(-reach, reach)
+    } else {
+        outward + PI + crate::vessel::wrap_angle(e - PI).clamp(-reach, reach)
+    })
+}
+
+/// Escape from below `D0` in a current, for a boat that cannot push sideways against it: the
+/// boat moves through the water only along its axis `e_x(ψ*)` (its sway through the water
+/// dies out, `m22/d22`), so its velocity over ground is `V_c + u_r e_x` and it gains clearance
+/// at `w = V_c·n + u_r (e_x·n)` (`n` the unit way out, the clearance's gradient). Turning on
+/// the spot towards the way out (the still-water escape) lets the current set the boat in
+/// sideways while it turns; here the heading `ψ*` is held by the heading loop (the one the
+/// boat had when it stopped, turned no further than [`drive_out_heading`]; chosen once, so that
+/// ahead and astern do not alternate as `n` turns along a wall), and the surge through the
+/// water is set to `u_r* = (U_e - V_c·n) / (e_x·n)` (ahead or astern, whichever gains
+/// clearance with the current's set), within `±max_speed` (m/s), so that the boat leaves at
+/// `U_e` (m/s).
+///
+/// Returns the generalized force (eq 11 with the current, as [`brake_force`]):
+/// `X = m11 (u_r* - u_r)/T - m22 v_r r + d11 u_r`, `Y = -m22 v_r/T + m11 u_r r + d22 v_r`
+/// (only with a side thruster), `N = d33 r + (m22 - m11) u_r v_r + m33 (ω² (ψ* - ψ) - 2ζω r)`,
+/// each within the largest force, with the velocity over ground it aims at
+/// `[V_N, V_E]` (m/s); `None` where the hull is within 0.1 of parallel to the wall
+/// (`|e_x·n| < 0.1`) or `u_r*` within the limit would leave at less than `U_e / 4` (a
+/// current setting in faster than the boat can drive out).
+#[allow(clippy::too_many_arguments)]
+pub fn drive_out(
+    p: &VesselParams,
+    cap: &Capability,
+    s: &VesselState,
+    current: [f64; 2],
+    g: &HoldGains,
+    outward: [f64; 2],
+    speed: f64,
+    heading: f64,
+    max_speed: f64,
+) -> Option<([f64; 3], [f64; 2])> {
+    let (s0, c0) = heading.sin_cos();
+    let k = c0 * outward[0] + s0 * outward[1];
+    if k.abs() < 0.1 {
+        return None;
+    }
+    let set = current[0] * outward[0] + current[1] * outward[1];
+    let ur_d = ((speed - set) / k).clamp(-max_speed, max_speed);
+    if set + ur_d * k < 0.25 * speed {
+        return None;
+    }
+    let [u, v, r] = s.nu;
+    let (sn, cs) = s.eta[2].sin_cos();
+    let uc = cs * current[0] + sn * current[1];
+    let vc = -sn * current[0] + cs * current[1];
+    let (ur, vr) = (u - uc, v - vc);
+    let t = g.time;
+    let x = (p.m11 * (ur_d - ur) / t - p.m22 * vr * r + p.d11 * ur)
+        .clamp(-cap.max_reverse, cap.max_surge);
+    let y = (-p.m22 * vr / t + p.m11 * ur * r + p.d22 * vr).clamp(-cap.max_sway, cap.max_sway);
+    let e = crate::vessel::wrap_angle(heading - s.eta[2]);
+    let n = p.d33 * r
+        + (p.m22 - p.m11) * ur * vr
+        + p.m33 * (g.omega * g.omega * e - 2.0 * g.zeta * g.omega * r);
+    Some((
+        [x, y, n.clamp(-cap.max_yaw, cap.max_yaw)],
+        [current[0] + ur_d * c0, current[1] + ur_d * s0],
+    ))
+}
+
 /// Largest thruster count [`Attainable`] handles exactly.
 const ATTAINABLE_MAX: usize = 6;
 
@@ -740,6 +820,69 @@ mod tests {
             assert!(is_stopped(&cfg, &s, current), "{}: {s:?}", p.name);
             assert!(far < 1.5, "{}: drifted {far} m", p.name);
         }
+    }
+
+    #[test]
+    fn driving_out_gains_clearance_in_a_current() {
+        // The Otter held at rest over ground on 8 headings, a 0.3 m/s current from 8 directions and
+        // the way out `n` in 8 directions: driven out (`U_e` 0.3 m/s) it gains ground along `n`
+        // within 5 s in every case (measured: at least 0.57 m); a hull already within 60° of `n`
+        // or `-n` (no turn first) loses none on the way, one nearer to parallel up to 5.5 cm
+        // while it turns (what the simulation's escape prediction guards).
+        let p = VesselParams::otter();
+        let cap = Capability::of(&p);
+        let att = Attainable::new(&p, &thrust_limits(&p), crate::allocation::DEFAULT_EPSILON);
+        let g = HoldGains {
+            time: 0.2,
+            omega: crate::guidance::heading_omega(&p, &crate::guidance::GuidanceGains::default()),
+            zeta: 0.9,
+        };
+        let angle = |k: usize| k as f64 * std::f64::consts::FRAC_PI_4;
+        let (mut applied, mut worst_gain) = (0, f64::INFINITY);
+        let (mut loss_straight, mut loss_turned) = (0.0f64, 0.0f64);
+        for h in 0..8 {
+            for c in 0..8 {
+                for o in 0..8 {
+                    let current = [0.3 * angle(c).cos(), 0.3 * angle(c).sin()];
+                    let n = [angle(o).cos(), angle(o).sin()];
+                    let psi = drive_out_heading(angle(h), angle(o));
+                    let mut s = VesselState {
+                        eta: [0.0, 0.0, angle(h)],
+                        nu: [0.0; 3],
+                    };
+                    if drive_out(&p, &cap, &s, current, &g, n, 0.3, psi, 1.0).is_none() {
+                        continue;
+                    }
+                    applied += 1;
+                    let mut loss: f64 = 0.0;
+                    for _ in 0..25 {
+                        let Some((td, _)) = drive_out(&p, &cap, &s, current, &g, n, 0.3, psi, 1.0)
+                        else {
+                            break;
+                        };
+                        let f = att.force(td);
+                        for _ in 0..10 {
+                            s = rk4_step(&p, &s, f, current, 0.02);
+                            loss = loss.max(-(s.eta[0] * n[0] + s.eta[1] * n[1]));
+                        }
+                    }
+                    worst_gain = worst_gain.min(s.eta[0] * n[0] + s.eta[1] * n[1]);
+                    if crate::vessel::wrap_angle(psi - angle(h)).abs() < 1e-9 {
+                        loss_straight = loss_straight.max(loss);
+                    } else {
+                        loss_turned = loss_turned.max(loss);
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "drive out: {applied} of 512 cases, worst gain {worst_gain:.3} m in 5 s, worst loss on \
+             the way {loss_straight:.3} m (no turn) / {loss_turned:.3} m (turned first)"
+        );
+        assert_eq!(applied, 512);
+        assert!(worst_gain > 0.5, "{worst_gain}");
+        assert!(loss_straight < 0.005, "{loss_straight}");
+        assert!(loss_turned < 0.1, "{loss_turned}");
     }
 
     #[test]

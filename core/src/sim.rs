@@ -50,6 +50,23 @@ const LOOKAHEAD_PER_RADIUS: f64 = 0.85;
 /// [`crate::guidance::GuidanceGains::min_lookahead`]).
 const MIN_LOOKAHEAD_PER_RADIUS: f64 = 0.3;
 
+/// Clearance a certified escape ([`Simulation::escape_gets_out`]) may lose on its way out, m
+/// (at most half the clearance it starts from).
+const ESCAPE_LOSS: f64 = 0.01;
+
+/// How a boat stopped below the floor gets back to `D0` ([`Simulation::escape_command`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Escape {
+    /// Out on the heading it has, ahead or astern ([`safety::drive_out`]; in a current it
+    /// cannot hold sideways against).
+    DriveOut,
+    /// Turned towards the escape point and straight out to it ([`guidance::track_force`]).
+    Turn,
+}
+
+/// Change of [`Simulation::current_margin`] beyond which the boat plans again, m.
+const PLAN_MARGIN_STEP: f64 = 0.05;
+
 /// Who moves the boat.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlMode {
@@ -331,6 +348,25 @@ pub struct Simulation {
     /// not yet flown out to.
     #[serde(default)]
     escaping: Option<[f64; 2]>,
+    /// The heading held while driving out of the band in a current ([`safety::drive_out`]),
+    /// rad: [`safety::drive_out_heading`] of the one the boat had when the escape began.
+    #[serde(default)]
+    escape_heading: Option<f64>,
+    /// The clearance when the escape began, m (a certified escape may lose no more than
+    /// [`ESCAPE_LOSS`] of it).
+    #[serde(default)]
+    escape_from: Option<f64>,
+    /// This slot's escape command was predicted to get out ([`Simulation::escape_gets_out`]),
+    /// so the layer's one-slot check is not applied to it.
+    #[serde(default)]
+    escape_certified: bool,
+    /// The current of the last slot decided, `[V_N, V_E]` m/s (re-plans allow for it).
+    #[serde(default)]
+    current: [f64; 2],
+    /// How much wider than `D0` the plan being tracked keeps from the obstacles, m
+    /// ([`Simulation::current_margin`] when it was made; 0: planned with `D0`).
+    #[serde(default)]
+    plan_margin: f64,
     safety_interventions: u64,
     replans: u64,
     /// Pose at the last slot's decision (a braking boat's stop is judged on the slot's mean
@@ -430,6 +466,11 @@ impl Simulation {
             aligning: false,
             cusp_done: 0,
             escaping: None,
+            escape_heading: None,
+            escape_from: None,
+            escape_certified: false,
+            current: [0.0; 2],
+            plan_margin: 0.0,
             safety_interventions: 0,
             replans: 0,
             slot_pose: [start.x, start.y, 0.0],
@@ -475,7 +516,25 @@ impl Simulation {
         // clearance's gradient (a plan from inside the band runs along it, and every stop and
         // re-plan there would let the boat creep closer).
         let escape = self.escape_point(p);
-        let plan = crate::planner::plan(&self.flow, escape.unwrap_or(p));
+        let from = escape.unwrap_or(p);
+        // In a current the boat cannot hold sideways against, plan with `D0` raised by the
+        // margin its stops need ([`Simulation::current_margin`]) where that reaches the goal.
+        let margin = self.current_margin(self.current);
+        let wide = (margin > 0.0)
+            .then(|| {
+                let mut cfg = self.config.scenario.planner.clone();
+                cfg.mode = Mode::Surface;
+                cfg.d0 += margin;
+                FlowField::new(self.flow.obstacles().to_vec(), self.flow.goal(), &cfg)
+                    .ok()
+                    .map(|f| f.with_options(self.flow.options().clone()))
+            })
+            .flatten();
+        let (plan, margin) = match wide.map(|f| crate::planner::plan(&f, from)) {
+            Some(plan) if plan.reached => (plan, margin),
+            _ => (crate::planner::plan(&self.flow, from), 0.0),
+        };
+        self.plan_margin = margin;
         let mut points: Vec<Vec3> = plan.points;
         if escape.is_some() {
             points.insert(0, p);
@@ -491,7 +550,7 @@ impl Simulation {
             guidance::cut_detours(
                 &mut points,
                 &mut clearance,
-                self.config.scenario.planner.d0,
+                self.config.scenario.planner.d0 + margin,
                 |q| flow.clearance(&Vec3::new(q[0], q[1], 0.0)),
             );
         }
@@ -511,6 +570,8 @@ impl Simulation {
         self.escaping = escape
             .filter(|_| self.clearance < floor)
             .map(|q| [q.x, q.y]);
+        self.escape_heading = None;
+        self.escape_from = None;
         self.replans += 1;
     }
 
@@ -523,15 +584,27 @@ impl Simulation {
         if !(c0 < d0 && c0 > 0.0) {
             return None;
         }
-        let h = 1e-3;
-        let dc = |d: Vec3| self.flow.clearance(&(p + d)) - self.flow.clearance(&(p - d));
-        let g = Vec3::new(dc(Vec3::new(h, 0.0, 0.0)), dc(Vec3::new(0.0, h, 0.0)), 0.0);
+        let g = self.clearance_difference(p);
         let n = g.norm();
         if n < 1e-9 {
             return None;
         }
         let q = p + g * ((d0 + 0.01 - c0) / n);
         (self.flow.clearance(&q) > c0 + 0.5 * (d0 - c0)).then_some(q)
+    }
+
+    /// `2h ∇c` at `p`: the clearance's central differences over `h = 1 mm`, m.
+    fn clearance_difference(&self, p: Vec3) -> Vec3 {
+        let h = 1e-3;
+        let dc = |d: Vec3| self.flow.clearance(&(p + d)) - self.flow.clearance(&(p - d));
+        Vec3::new(dc(Vec3::new(h, 0.0, 0.0)), dc(Vec3::new(0.0, h, 0.0)), 0.0)
+    }
+
+    /// The unit gradient of the clearance at `p`: the way out; `None` where it vanishes.
+    fn way_out(&self, p: Vec3) -> Option<[f64; 2]> {
+        let g = self.clearance_difference(p);
+        let n = g.norm();
+        (n >= 1e-9).then(|| [g.x / n, g.y / n])
     }
 
     /// Moving harbour: tracks `points` (a plan made outside, [`crate::moving::Replanner`],
@@ -927,19 +1000,42 @@ impl Simulation {
             let d = (q[0] - pos[0]).hypot(q[1] - pos[1]);
             if d < 0.01 || self.clearance >= self.config.scenario.planner.d0 {
                 self.escaping = None;
+                self.escape_heading = None;
+                self.escape_from = None;
             } else {
-                let chi = (q[1] - pos[1]).atan2(q[0] - pos[0]);
-                let speed = cruise.min((2.0 * self.sched.decel * d).sqrt());
-                let out = guidance::track_force(
-                    &self.config.vessel,
-                    gg,
-                    &self.state,
-                    chi,
-                    speed,
-                    inputs.current,
-                    0.0,
-                );
-                return (out.td, [speed * chi.cos(), speed * chi.sin()]);
+                let current = inputs.current;
+                let out0 = self
+                    .way_out(Vec3::new(pos[0], pos[1], 0.0))
+                    .map_or(0.0, |n| n[1].atan2(n[0]));
+                let psi0 = *self
+                    .escape_heading
+                    .get_or_insert_with(|| safety::drive_out_heading(self.state.eta[2], out0));
+                let from = *self.escape_from.get_or_insert(self.clearance);
+                let modes: &[Escape] = if self.cannot_hold_across(current) {
+                    // In a current across a boat without a side thruster: out on the heading
+                    // it has, ahead or astern, else turned towards the way out, whichever is
+                    // predicted to get out without losing clearance (a spot turn lets the
+                    // current set the boat sideways while it turns).
+                    let lowest = from - ESCAPE_LOSS.min(0.5 * from);
+                    if let Some(m) = [Escape::DriveOut, Escape::Turn]
+                        .into_iter()
+                        .find(|&m| self.escape_gets_out(m, q, psi0, current, lowest))
+                    {
+                        self.escape_certified = true;
+                        if let Some(out) = self.escape_command(&self.state, m, q, psi0, current) {
+                            return out;
+                        }
+                    }
+                    &[Escape::DriveOut, Escape::Turn]
+                } else {
+                    &[Escape::Turn]
+                };
+                if let Some(out) = modes
+                    .iter()
+                    .find_map(|&m| self.escape_command(&self.state, m, q, psi0, current))
+                {
+                    return out;
+                }
             }
         }
         let la_window = 0.5 + u_now;
@@ -1111,13 +1207,7 @@ impl Simulation {
         // In a current across the boat a vessel that cannot push sideways drifts while the hold
         // law turns it in line (no stop can avoid that): the band is lowered by that drift,
         // `|V_c| (π/2 / r_t + m22/d22)`, but never below `D0/2`.
-        let p = &cfg.vessel;
-        let vc = current[0].hypot(current[1]);
-        let drift = if self.stop.cap.max_sway < p.d22 * vc {
-            vc * (std::f64::consts::FRAC_PI_2 / self.sched.turn_rate.max(1e-6) + p.m22 / p.d22)
-        } else {
-            0.0
-        };
+        let drift = self.unavoidable_drift(current);
         let lowest = (0.5 * d0).min(cfg.safety.floor_fraction * d0);
         let band = (cfg.safety.band_fraction * d0 - drift).max(lowest);
         let floor = (cfg.safety.floor_fraction * d0 - drift).max(lowest);
@@ -1192,6 +1282,133 @@ impl Simulation {
         enters
     }
 
+    /// The escape's desired force and over-ground velocity for a boat in state `s`, in
+    /// `current` (m/s): turned towards the escape point `q` (m) and out to it, or driven out on
+    /// the heading `psi0` (rad) along the clearance's gradient; at `U_e = min(U_c, sqrt(2 a_d
+    /// d))`, the schedule's stopping speed for `d` the distance to `q` (turned) or the
+    /// clearance still to gain to `D0` (driven out). `None` where [`safety::drive_out`] does
+    /// not apply.
+    fn escape_command(
+        &self,
+        s: &VesselState,
+        mode: Escape,
+        q: [f64; 2],
+        psi0: f64,
+        current: [f64; 2],
+    ) -> Option<([f64; 3], [f64; 2])> {
+        let pos = [s.eta[0], s.eta[1]];
+        let d = (q[0] - pos[0]).hypot(q[1] - pos[1]);
+        let chi = (q[1] - pos[1]).atan2(q[0] - pos[0]);
+        let cruise = self.sched.cruise;
+        let speed = cruise.min((2.0 * self.sched.decel * d).sqrt());
+        match mode {
+            Escape::DriveOut => {
+                // Out along the clearance's gradient where the boat is (the escape point lies
+                // straight out from where it stopped; driving out on its heading, the boat
+                // passes beside it), at the stopping speed for the clearance still to gain.
+                let p = Vec3::new(pos[0], pos[1], 0.0);
+                let n = self.way_out(p)?;
+                let left =
+                    (self.config.scenario.planner.d0 + 0.01 - self.flow.clearance(&p)).max(0.0);
+                let speed = cruise.min((2.0 * self.sched.decel * left).sqrt());
+                safety::drive_out(
+                    &self.config.vessel,
+                    &self.stop.cap,
+                    s,
+                    current,
+                    &self.stop.hold,
+                    n,
+                    speed,
+                    psi0,
+                    cruise,
+                )
+            }
+            Escape::Turn => {
+                let out = guidance::track_force(
+                    &self.config.vessel,
+                    &self.config.guidance,
+                    s,
+                    chi,
+                    speed,
+                    current,
+                    0.0,
+                );
+                Some((out.td, [speed * chi.cos(), speed * chi.sin()]))
+            }
+        }
+    }
+
+    /// Whether the escape `mode` is predicted to get the boat out: the vessel model (RK4, the
+    /// known current) under the escape's own command, re-evaluated every slot `ΔT` and held
+    /// for it, as the allocation gives it ([`safety::Attainable`]), until the clearance is `D0`
+    /// again or the escape point is reached, within the layer's horizon, never closer than
+    /// `lowest` (m) to an obstacle on the way (checked every prediction step).
+    fn escape_gets_out(
+        &self,
+        mode: Escape,
+        q: [f64; 2],
+        psi0: f64,
+        current: [f64; 2],
+        lowest: f64,
+    ) -> bool {
+        let cfg = &self.config;
+        let d0 = cfg.scenario.planner.d0;
+        let slot = cfg.fitting.slot;
+        let n1 = (slot / cfg.safety.step).ceil().max(1.0);
+        let h1 = slot / n1;
+        let clear = |s: &VesselState| self.flow.clearance(&Vec3::new(s.eta[0], s.eta[1], 0.0));
+        let mut st = self.state;
+        let mut t = 0.0;
+        while t < cfg.safety.horizon {
+            let c = clear(&st);
+            if c >= d0 || (q[0] - st.eta[0]).hypot(q[1] - st.eta[1]) < 0.01 {
+                return true;
+            }
+            let Some((td, _)) = self.escape_command(&st, mode, q, psi0, current) else {
+                return false;
+            };
+            let f = self.stop.attainable.force(td);
+            for _ in 0..n1 as usize {
+                st = rk4_step(&cfg.vessel, &st, f, current, h1);
+                if clear(&st) < lowest {
+                    return false;
+                }
+            }
+            t += slot;
+        }
+        false
+    }
+
+    /// The drift no stop can avoid in `current` (m/s, NED) for a vessel that cannot push
+    /// sideways against it, while the hold law turns it in line: `|V_c| (π/2 / r_t + m22/d22)`,
+    /// m (a quarter turn at the usable turn rate, then the sway's lag); 0 otherwise.
+    fn unavoidable_drift(&self, current: [f64; 2]) -> f64 {
+        let p = &self.config.vessel;
+        if self.cannot_hold_across(current) {
+            current[0].hypot(current[1])
+                * (std::f64::consts::FRAC_PI_2 / self.sched.turn_rate.max(1e-6) + p.m22 / p.d22)
+        } else {
+            0.0
+        }
+    }
+
+    /// How much wider than `D0` a plan keeps in `current` (m/s, NED), m: the unavoidable drift
+    /// of a stop ([`Simulation::unavoidable_drift`]), so that the boat stopped anywhere on the
+    /// plan still keeps `D0` (and a gap narrower than `2 (D0 + drift)` across the current is
+    /// gone round, not threaded: every stop in it drifts onto the downstream side). Measured
+    /// on the paper scene in the 0.3 m/s cross current + push (Otter, drift 0.85 m): the
+    /// (0,10) start threaded the 1 m gap between obstacles 6 and 7 and, stopped in it, touched
+    /// (flow and LOS); planned with the drift it arrives from all four starts.
+    fn current_margin(&self, current: [f64; 2]) -> f64 {
+        self.unavoidable_drift(current)
+    }
+
+    /// Whether the vessel cannot push sideways against `current` (m/s, NED) with its side
+    /// thrust: `Y_max < d22 |V_c|` (the Otter has no side thruster at all).
+    fn cannot_hold_across(&self, current: [f64; 2]) -> bool {
+        self.stop.cap.max_sway < self.config.vessel.d22 * current[0].hypot(current[1])
+    }
+
     /// Whether the slot's command `cont` (continuous thrusts, N) lets the predicted stop enter
     /// the band: predicted with the thrusts the quantiser will really hold in the slot
     /// ([`OnlineQuantizer::peek`]) and the known external force.
@@ -1240,13 +1457,33 @@ impl Simulation {
     /// the safety layer's check of the predicted stop (braking instead, and re-planning once
     /// stopped), then the quantiser.
     fn decide(&mut self, k: u64, inputs: &SimInputs, log: Option<&mut Vec<SlotRecord>>) {
+        self.current = inputs.current;
+        if self.config.open_loop.is_none()
+            && !self.external
+            && !self.arrived
+            && !self.collided
+            && (self.current_margin(inputs.current) - self.plan_margin).abs() > PLAN_MARGIN_STEP
+        {
+            // The current has changed what a plan must keep: plan again from here.
+            self.plan_from_boat();
+        }
+        self.escape_certified = false;
         let (mut td, mut vd) = match self.config.open_loop {
             Some(td) if !self.collided => (td, [0.0; 2]),
             _ => self.guide(inputs),
         };
         let mut cont = self.allocate(td);
         let safety_on = self.config.safety.enabled && !self.collided;
-        if safety_on && !self.braking && !self.arrived && self.command_enters_band(&cont, inputs) {
+        // (A certified escape has been predicted over its whole way out, where the one-slot
+        // check would reject its first turn for a millimetre; only without moving vessels,
+        // which that prediction does not see.)
+        let certified = std::mem::take(&mut self.escape_certified) && self.vessels.is_empty();
+        if safety_on
+            && !self.braking
+            && !self.arrived
+            && !certified
+            && self.command_enters_band(&cont, inputs)
+        {
             self.braking = true;
             self.safety_interventions += 1;
         }
@@ -1638,26 +1875,34 @@ mod paper_scene {
 
     #[test]
     fn a_cross_current_and_a_push_are_flown_without_contact() {
-        // 0.3 m/s across the path (towards the south-east, the path runs north-east) and a 2 s
-        // push of 150 N to starboard in the open water at t = 31 s: no contact, D0 kept, and
-        // the boat re-plans from where it was pushed to.
+        // 0.3 m/s across the path (towards the north-west, the path runs north-east) and a 2 s
+        // push of 150 N to starboard at t = 31 s: no contact, the goal reached, D0 kept and the
+        // boat re-plans (for the current and from where it was pushed to). From (0,0) and from
+        // (0,10), whose start lies on obstacle 7 and whose plan in still water threads the 1 m
+        // gap between obstacles 6 and 7 (D0 from both): stopped in that gap, the current set
+        // the boat onto obstacle 7 (contact at 45.7 s before the plan allowed for the drift).
         for law in [GuidanceLaw::Flow, GuidanceLaw::Los] {
-            let sc = Scenario::from_toml_str(SCENES[0].1, "paper").unwrap();
-            let d0 = sc.planner.d0;
-            let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
-            cfg.guidance.law = law;
-            cfg.time_limit *= 2.0;
-            let (o, worst, t) = fly(cfg, &SimInputs::cross_current_and_push);
-            eprintln!(
-                "{law:?}: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
-                o.arrived, o.safety_interventions, o.replans
-            );
-            assert!(o.arrived && !o.collided, "{law:?}: {o:?}");
-            assert!(worst >= d0 - 0.05, "{law:?}: flown clearance {worst}");
-            assert!(
-                o.replans >= 1,
-                "{law:?}: the push was not re-planned: {o:?}"
-            );
+            for (name, text) in [SCENES[0], SCENES[2]] {
+                let sc = Scenario::from_toml_str(text, name).unwrap();
+                let d0 = sc.planner.d0;
+                let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
+                cfg.guidance.law = law;
+                cfg.time_limit *= 2.0;
+                let (o, worst, t) = fly(cfg, &SimInputs::cross_current_and_push);
+                eprintln!(
+                    "{law:?} {name}: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
+                    o.arrived, o.safety_interventions, o.replans
+                );
+                assert!(o.arrived && !o.collided, "{law:?} from {name}: {o:?}");
+                assert!(
+                    worst >= d0 - 0.05,
+                    "{law:?} from {name}: flown clearance {worst}"
+                );
+                assert!(
+                    o.replans >= 1,
+                    "{law:?} from {name}: the current and the push were not re-planned: {o:?}"
+                );
+            }
         }
     }
 }
