@@ -144,10 +144,16 @@ def test_paper_scene_keeps_d0_from_every_start(scene):
     assert worst >= 0.5 - 0.05, f"{scene}: flown clearance {worst} m < D0 - 0.05"
 
 
-def test_cross_current_and_a_push_no_contact_and_a_replan(md, unzipped, vrs):
-    """0.3 m/s across the path and a 2 s push of 150 N to starboard in open water."""
+@pytest.mark.parametrize("scene", ["paper-table2.toml", "paper-start-0-10.toml"])
+def test_cross_current_and_a_push_no_contact_and_a_replan(md, unzipped, vrs, scene):
+    """0.3 m/s across the path and a 2 s push of 150 N to starboard at 31 s; from (0, 0) and
+    from (0, 10), whose still-water plan threads a 1 m gap (D0 from both sides) across the
+    current."""
     fmu = slave(md, unzipped, "current")
-    start(fmu, vrs)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setString([vrs["scenario"]], [str(ROOT / "scenarios" / scene)])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
     c = 0.3 / math.sqrt(2.0)
     fmu.setReal([vrs["current_x"], vrs["current_y"]], [c, -c])
     h, t = 0.02, 0.0
@@ -161,11 +167,12 @@ def test_cross_current_and_a_push_no_contact_and_a_replan(md, unzipped, vrs):
         xs.append(x)
         ys.append(y)
         cs.append(cl)
-    assert fmu.getBoolean([vrs["arrived"]]) == [True], f"not arrived after {t:.1f} s"
-    assert fmu.getBoolean([vrs["collided"]]) == [False]
+    assert fmu.getBoolean([vrs["arrived"]]) == [True], f"{scene}: not arrived after {t:.1f} s"
+    assert fmu.getBoolean([vrs["collided"]]) == [False], scene
     worst = flown_clearance(np.array(xs), np.array(ys), np.array(cs), 0.5)
-    assert worst >= 0.45, f"flown clearance {worst} m"
-    assert fmu.getInteger([vrs["replans"]])[0] >= 1, "the push was not re-planned"
+    print(f"{scene}: arrived at {t:.1f} s, flown clearance {worst:.3f} m")
+    assert worst >= 0.45, f"{scene}: flown clearance {worst} m"
+    assert fmu.getInteger([vrs["replans"]])[0] >= 1, f"{scene}: the push was not re-planned"
     fmu.terminate()
     fmu.freeInstance()
 
