@@ -74,6 +74,11 @@ enum Escape {
 /// Change of [`Simulation::current_margin`] beyond which the boat plans again, m.
 const PLAN_MARGIN_STEP: f64 = 0.05;
 
+/// Largest angle between the flow's direction and the planned path's course at which the flow
+/// guidance follows the flow in open water (rad): beyond it the flow leads off the plan
+/// ([`Simulation::flow_course_along`]).
+const FLOW_ALONG_PLAN: f64 = std::f64::consts::FRAC_PI_4;
+
 /// Who moves the boat.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlMode {
@@ -992,6 +997,23 @@ impl Simulation {
         }
     }
 
+    /// The flow's course at `pos` (eq 43) where it leads along the plan, within
+    /// [`FLOW_ALONG_PLAN`] of the path's course `chi_p` there (rad); `None` elsewhere. The plan
+    /// is not always the streamline the boat is on (a plan from a stall's escape, a plan cut
+    /// short, a neighbouring streamline that goes round the other side of an obstacle): there
+    /// the flow would take the boat off it, the deviation re-plan, and so on round.
+    fn flow_course_along(&mut self, pos: [f64; 2], chi_p: f64) -> Option<f64> {
+        let v = self
+            .flow
+            .sample(&Vec3::new(pos[0], pos[1], 0.0), &mut self.memo)
+            .velocity;
+        if v.x.hypot(v.y) <= 1e-9 {
+            return None;
+        }
+        let chi = v.y.atan2(v.x);
+        (wrap_angle(chi - chi_p).abs() <= FLOW_ALONG_PLAN).then_some(chi)
+    }
+
     /// The guidance's desired force and over-ground velocity for this slot.
     fn guide(&mut self, inputs: &SimInputs) -> ([f64; 3], [f64; 2]) {
         let gg = &self.config.guidance;
@@ -1070,7 +1092,11 @@ impl Simulation {
             self.cusp_done = j + 1;
         }
         if let Some(pr) = proj {
-            let far = law == GuidanceLaw::Flow && self.clearance > far_clearance;
+            // (The flow's open water only where the flow leads along the plan: elsewhere the
+            // boat holds the path, and a deviation re-plans at the full distance.)
+            let far = law == GuidanceLaw::Flow
+                && self.clearance > far_clearance
+                && self.flow_course_along(pos, pr.course).is_some();
             let limit = if far {
                 0.25 * replan_deviation
             } else {
@@ -1179,18 +1205,16 @@ impl Simulation {
             speed = speed.min(cruise * guidance::arrival_ramp(d_goal, gg.arrival_radius).max(0.15));
         }
         let mut course = pr.course - (pr.cross_track / la).atan();
+        let preview = gg.preview;
         if gg.law == GuidanceLaw::Flow
             && !self.external
             && self.clearance > gg.far_clearance
             && clear > gg.far_clearance
         {
-            // Open water: the artificial fluid's own direction at the boat (eq 43).
-            let v = self
-                .flow
-                .sample(&Vec3::new(pos[0], pos[1], 0.0), &mut self.memo)
-                .velocity;
-            if v.x.hypot(v.y) > 1e-9 {
-                course = v.y.atan2(v.x);
+            // Open water: the artificial fluid's own direction at the boat (eq 43), where it
+            // leads along the plan.
+            if let Some(chi) = self.flow_course_along(pos, pr.course) {
+                course = chi;
             }
         }
         if let Some(chi) = align_course {
@@ -1198,7 +1222,7 @@ impl Simulation {
         }
         // Yaw-rate feed-forward r_d = U κ at `preview` m ahead of the boat's projection.
         let mut j = pr.segment;
-        while j + 1 < self.track.points.len() && self.track.s[j] < pr.s + gg.preview {
+        while j + 1 < self.track.points.len() && self.track.s[j] < pr.s + preview {
             j += 1;
         }
         let r_ff = (u_now * self.track.curvature[j]).clamp(-0.5, 0.5);
