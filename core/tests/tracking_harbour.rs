@@ -1,5 +1,5 @@
 //! Closed-loop tracking on the cluttered harbour distribution ([`rescue_core::harbour`], seeds
-//! 0-99, default settings): every scene with flow and LOS guidance, the Otter and CyberShip II,
+//! 0-199, default settings): every scene with flow and LOS guidance, the Otter and CyberShip II,
 //! flown to arrival, contact or a generous time limit (60 s plus four times the plan at cruise
 //! speed). The flown clearance is checked at every integration step, segments included
 //! ([`Simulation::fly`]).
@@ -9,12 +9,17 @@
 //! speed) of at most 1.5. The test prints every figure against that bar and asserts, both
 //! laws:
 //! - both vessels: no contact in any run, every run arrives, and every run keeps
-//!   `D0 - 0.05 m` (worst: Otter 0.450 m flow, 0.455 m LOS; CyberShip II 0.469 / 0.469 m);
-//! - both vessels: median ratio ≤ 1.5 (Otter 1.26 / 1.31; CyberShip II 1.37 / 1.45: the slow
+//!   `D0 - 0.05 m` (worst: Otter 0.453 m flow, 0.455 m LOS; CyberShip II 0.469 / 0.467 m);
+//! - both vessels: median ratio ≤ 1.5 (Otter 1.25 / 1.29; CyberShip II 1.36 / 1.43: the slow
 //!   boat, cruise 0.26 m/s, braking 0.031 m/s², turning at most 0.057 rad/s, flies with a
 //!   lookahead and a speed limit's curvature that grow with its turn radius, turns on the spot
 //!   beyond 0.33 rad, and its bow thruster is allocated for yaw: see `sim.rs`, `guidance.rs`,
 //!   `allocation.rs`).
+//!
+//! Seeds 100-199 hold the flow law's open water to the plan: where the flow's direction leads
+//! off the plan (seed 153: the plan goes round a cluster against the flow), following it looped re-plan after re-plan
+//! and never arrived (Otter 275 re-plans in 606 s); the flow is followed there only within 45°
+//! of the plan's course.
 
 use rescue_core::guidance::GuidanceLaw;
 use rescue_core::harbour::{harbour_scene, HarbourConfig};
@@ -22,7 +27,7 @@ use rescue_core::scenario::Scenario;
 use rescue_core::sim::{SimConfig, SimInputs, Simulation};
 use rescue_core::vessel::VesselParams;
 
-const SCENES: u64 = 100;
+const SCENES: u64 = 200;
 
 /// One run whose plan reached the goal.
 struct Run {
@@ -124,7 +129,7 @@ fn harbour_scenes_are_flown_without_contact() {
                 }
             };
             check(
-                m.planned >= 90,
+                m.planned as u64 >= SCENES * 9 / 10,
                 format!("only {} plans reach the goal", m.planned),
             );
             check(m.collided == 0, format!("{} runs touched", m.collided));
