@@ -1051,7 +1051,11 @@ impl Simulation {
             self.cusp_done = j + 1;
         }
         if let Some(pr) = proj {
-            let far = law == GuidanceLaw::Flow && self.clearance > far_clearance;
+            // (A plan kept wider for a current is held in open water too: the flow's own
+            // direction there follows the field of `D0`, back to where that plan went round.)
+            let far = law == GuidanceLaw::Flow
+                && self.plan_margin == 0.0
+                && self.clearance > far_clearance;
             let limit = if far {
                 0.25 * replan_deviation
             } else {
@@ -1162,6 +1166,7 @@ impl Simulation {
         let mut course = pr.course - (pr.cross_track / la).atan();
         if gg.law == GuidanceLaw::Flow
             && !self.external
+            && self.plan_margin == 0.0
             && self.clearance > gg.far_clearance
             && clear > gg.far_clearance
         {
