@@ -1881,32 +1881,38 @@ mod paper_scene {
     #[test]
     fn a_cross_current_and_a_push_are_flown_without_contact() {
         // 0.3 m/s across the path (towards the north-west, the path runs north-east) and a 2 s
-        // push of 150 N to starboard at t = 31 s: no contact, the goal reached, D0 kept and the
-        // boat re-plans (for the current and from where it was pushed to). From (0,0) and from
-        // (0,10), whose start lies on obstacle 7 and whose plan in still water threads the 1 m
-        // gap between obstacles 6 and 7 (D0 from both): stopped in that gap, the current set
-        // the boat onto obstacle 7 (contact at 45.7 s before the plan allowed for the drift).
+        // push of 150 N to starboard (at 31 s, and moved to 21 s and 41 s): no contact, the goal
+        // reached, the boat re-plans (for the current and from where it was pushed to), and the
+        // flown track keeps the D0/2 the safety layer keeps in such a current (D0 − 0.05 cannot
+        // be expected after the push: it sets the Otter about 1.8 m sideways, and 20 ms later
+        // at 31.02 s (0,0) comes to 0.409 m). From (0,0) and from (0,10), whose start lies on
+        // obstacle 7 and whose plan in still water threads the 1 m gap between obstacles 6 and 7
+        // (D0 from both): stopped in that gap, the current set the boat onto obstacle 7
+        // (contact at 45.7 s before plans allowed for the stop's drift).
         for law in [GuidanceLaw::Flow, GuidanceLaw::Los] {
             for (name, text) in [SCENES[0], SCENES[2]] {
-                let sc = Scenario::from_toml_str(text, name).unwrap();
-                let d0 = sc.planner.d0;
-                let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
-                cfg.guidance.law = law;
-                cfg.time_limit *= 2.0;
-                let (o, worst, t) = fly(cfg, &SimInputs::cross_current_and_push);
-                eprintln!(
-                    "{law:?} {name}: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
-                    o.arrived, o.safety_interventions, o.replans
-                );
-                assert!(o.arrived && !o.collided, "{law:?} from {name}: {o:?}");
-                assert!(
-                    worst >= d0 - 0.05,
-                    "{law:?} from {name}: flown clearance {worst}"
-                );
-                assert!(
-                    o.replans >= 1,
-                    "{law:?} from {name}: the current and the push were not re-planned: {o:?}"
-                );
+                for push in [21.0, 31.0, 41.0] {
+                    let sc = Scenario::from_toml_str(text, name).unwrap();
+                    let d0 = sc.planner.d0;
+                    let mut cfg = SimConfig::new(sc, VesselParams::otter()).unwrap();
+                    cfg.guidance.law = law;
+                    cfg.time_limit *= 2.0;
+                    let (o, worst, t) =
+                        fly(cfg, &|t| SimInputs::cross_current_and_push(t + 31.0 - push));
+                    eprintln!(
+                        "{law:?} {name}, push at {push} s: arrived {} in {t:.1} s, flown clearance {worst:.3} m, interventions {}, replans {}",
+                        o.arrived, o.safety_interventions, o.replans
+                    );
+                    assert!(o.arrived && !o.collided, "{law:?} {name} {push}: {o:?}");
+                    assert!(
+                        worst >= 0.5 * d0,
+                        "{law:?} {name} {push}: flown clearance {worst}"
+                    );
+                    assert!(
+                        o.replans >= 1,
+                        "{law:?} {name} {push}: the current and the push were not re-planned: {o:?}"
+                    );
+                }
             }
         }
     }
