@@ -12,7 +12,7 @@
 //! `PUSH_AT=t1,t2,...` (with `CURRENT=1`): every run once per push start time `t_i` (s).
 
 use rescue_core::guidance::GuidanceLaw;
-use rescue_core::harbour::{harbour_scene, HarbourConfig};
+use rescue_core::harbour::{harbour_scene, map_on_threads, HarbourConfig};
 use rescue_core::scenario::Scenario;
 use rescue_core::sim::{Flight, SimConfig, SimInputs, Simulation};
 use rescue_core::vessel::VesselParams;
@@ -171,24 +171,8 @@ fn main() {
         _ => scenes.into_iter().map(|(n, sc)| (n, sc, 0.0)).collect(),
     };
     for law in laws {
-        let results: Vec<(String, Flown)> = std::thread::scope(|s| {
-            let chunks: Vec<&[(String, Scenario, f64)]> =
-                runs.chunks(runs.len().div_ceil(2).max(1)).collect();
-            let handles: Vec<_> = chunks
-                .into_iter()
-                .map(|c| {
-                    let v = &vessel;
-                    s.spawn(move || {
-                        c.iter()
-                            .map(|(n, sc, sh)| (n.clone(), fly(sc.clone(), v, law, *sh)))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap())
-                .collect()
+        let results: Vec<(String, Flown)> = map_on_threads(&runs, 2, |_, (n, sc, sh)| {
+            (n.clone(), fly(sc.clone(), &vessel, law, *sh))
         });
         let mut ratios = Vec::new();
         let (mut planned, mut arrived, mut collided, mut below) = (0, 0, 0, 0);

@@ -122,6 +122,35 @@ pub fn harbour_scenes(
     seeds.map(move |s| harbour_scene(s, cfg))
 }
 
+/// `f(i, &items[i])` for every item, on up to `threads` scoped threads, in `items`' order: the
+/// harbour sweeps (tests, `track_loop`) fly their scenes independently, two per core pair.
+pub fn map_on_threads<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    f: impl Fn(usize, &T) -> R + Sync,
+) -> Vec<R> {
+    let chunk = items.len().div_ceil(threads.max(1)).max(1);
+    let f = &f;
+    std::thread::scope(|s| {
+        let handles: Vec<_> = items
+            .chunks(chunk)
+            .enumerate()
+            .map(|(c, part)| {
+                s.spawn(move || {
+                    part.iter()
+                        .enumerate()
+                        .map(|(i, item)| f(c * chunk + i, item))
+                        .collect::<Vec<R>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a sweep thread panicked"))
+            .collect()
+    })
+}
+
 fn draw_obstacles(rng: &mut ChaCha8Rng, cfg: &HarbourConfig, count: usize) -> Vec<ObstacleSpec> {
     let mut out: Vec<ObstacleSpec> = Vec::with_capacity(count);
     for _ in 0..count {

@@ -12,7 +12,7 @@
 //! of `2 D0`.
 
 use rescue_core::guidance::GuidanceLaw;
-use rescue_core::harbour::{harbour_scene, HarbourConfig};
+use rescue_core::harbour::{harbour_scene, map_on_threads, HarbourConfig};
 use rescue_core::sim::{SimConfig, SimInputs, Simulation};
 use rescue_core::vessel::VesselParams;
 
@@ -43,21 +43,11 @@ fn fly(seed: u64, law: GuidanceLaw) -> Option<Run> {
 fn otter_in_a_cross_current_arrives_without_contact_keeping_d0() {
     let d0 = HarbourConfig::default().planner.d0;
     for law in [GuidanceLaw::Flow, GuidanceLaw::Los] {
-        let runs: Vec<Run> = std::thread::scope(|s| {
-            let handles: Vec<_> = (0..2u64)
-                .map(|c| {
-                    s.spawn(move || {
-                        (c * SCENES / 2..(c + 1) * SCENES / 2)
-                            .filter_map(|seed| fly(seed, law))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap())
-                .collect()
-        });
+        let seeds: Vec<u64> = (0..SCENES).collect();
+        let runs: Vec<Run> = map_on_threads(&seeds, 2, |_, &seed| fly(seed, law))
+            .into_iter()
+            .flatten()
+            .collect();
         let arrived = runs.iter().filter(|r| r.1).count();
         let touched: Vec<u64> = runs.iter().filter(|r| r.2).map(|r| r.0).collect();
         let below: Vec<u64> = runs

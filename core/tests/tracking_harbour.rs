@@ -22,7 +22,7 @@
 //! of the plan's course.
 
 use rescue_core::guidance::GuidanceLaw;
-use rescue_core::harbour::{harbour_scene, HarbourConfig};
+use rescue_core::harbour::{harbour_scene, map_on_threads, HarbourConfig};
 use rescue_core::scenario::Scenario;
 use rescue_core::sim::{SimConfig, SimInputs, Simulation};
 use rescue_core::vessel::VesselParams;
@@ -71,26 +71,10 @@ struct Summary {
 }
 
 fn sweep(scenes: &[Scenario], vessel: &VesselParams, law: GuidanceLaw, d0: f64) -> Summary {
-    let runs: Vec<Run> = std::thread::scope(|s| {
-        let half = scenes.len().div_ceil(2);
-        let handles: Vec<_> = scenes
-            .chunks(half)
-            .enumerate()
-            .map(|(c, chunk)| {
-                s.spawn(move || {
-                    chunk
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(i, sc)| fly((c * half + i) as u64, sc.clone(), vessel, law))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
-    });
+    let runs: Vec<Run> = map_on_threads(scenes, 2, |i, sc| fly(i as u64, sc.clone(), vessel, law))
+        .into_iter()
+        .flatten()
+        .collect();
     let mut ratios: Vec<f64> = runs.iter().filter(|r| r.arrived).map(|r| r.ratio).collect();
     ratios.sort_by(f64::total_cmp);
     let worst = runs
