@@ -367,10 +367,7 @@ pub fn brake_force(
     course: Option<f64>,
 ) -> [f64; 3] {
     let [u, v, r] = s.nu;
-    let (sn, cs) = s.eta[2].sin_cos();
-    let uc = cs * current[0] + sn * current[1];
-    let vc = -sn * current[0] + cs * current[1];
-    let (ur, vr) = (u - uc, v - vc);
+    let ([uc, vc], [ur, vr]) = through_water(s, current);
     let t = g.time;
     let x = (p.m11 * (-u / t - r * vc) - p.m22 * vr * r + p.d11 * ur)
         .clamp(-cap.max_reverse, cap.max_surge);
@@ -394,6 +391,15 @@ pub fn brake_force(
         munk - p.m33 * r / t
     };
     [x, y, n.clamp(-cap.max_yaw, cap.max_yaw)]
+}
+
+/// The current `[V_N, V_E]` (m/s) in the body frame of a boat in state `s`, `[u_c, v_c]`, and the
+/// boat's velocity through the water `[u_r, v_r] = [u − u_c, v − v_c]` (m/s, eq 11).
+fn through_water(s: &VesselState, current: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    let (sn, cs) = s.eta[2].sin_cos();
+    let uc = cs * current[0] + sn * current[1];
+    let vc = -sn * current[0] + cs * current[1];
+    ([uc, vc], [s.nu[0] - uc, s.nu[1] - vc])
 }
 
 /// Ground speed above which the hold law steers along a given course, m/s.
@@ -460,11 +466,8 @@ pub fn drive_out(
     if set + ur_d * k < 0.25 * speed {
         return None;
     }
-    let [u, v, r] = s.nu;
-    let (sn, cs) = s.eta[2].sin_cos();
-    let uc = cs * current[0] + sn * current[1];
-    let vc = -sn * current[0] + cs * current[1];
-    let (ur, vr) = (u - uc, v - vc);
+    let r = s.nu[2];
+    let (_, [ur, vr]) = through_water(s, current);
     let t = g.time;
     let x = (p.m11 * (ur_d - ur) / t - p.m22 * vr * r + p.d11 * ur)
         .clamp(-cap.max_reverse, cap.max_surge);
