@@ -2009,6 +2009,32 @@ mod tests {
         })
     }
 
+    /// The vehicle's answer to a PARAM_REQUEST_READ of `name`.
+    fn read_param(v: &mut Vehicle, name: &str) -> Vec<Message> {
+        v.handle(
+            Duration::ZERO,
+            GCS,
+            &Message::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+                param_index: -1,
+                target_system: 1,
+                target_component: 1,
+                param_id: name.into(),
+            }),
+        )
+    }
+
+    /// The vehicle's answer to a PARAM_REQUEST_LIST.
+    fn list_params(v: &mut Vehicle) -> Vec<Message> {
+        v.handle(
+            Duration::ZERO,
+            GCS,
+            &Message::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+            }),
+        )
+    }
+
     fn ack_result(out: &[Message], command: MavCmd) -> MavResult {
         out.iter()
             .find_map(|m| match m {
@@ -2796,30 +2822,11 @@ mod tests {
         cfg.boot = BootConfig::ardupilot();
         let mut v = Vehicle::new(cfg, VesselState::default()).unwrap();
         let dead_zones = |v: &mut Vehicle| {
-            let read = ["RC1_DZ", "RC3_DZ"].map(|name| {
-                let out = v.handle(
-                    Duration::ZERO,
-                    GCS,
-                    &Message::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
-                        param_index: -1,
-                        target_system: 1,
-                        target_component: 1,
-                        param_id: name.into(),
-                    }),
-                );
-                match out.as_slice() {
-                    [Message::PARAM_VALUE(p)] => p.param_value,
-                    other => panic!("{name}: {other:?}"),
-                }
+            let read = ["RC1_DZ", "RC3_DZ"].map(|name| match read_param(v, name).as_slice() {
+                [Message::PARAM_VALUE(p)] => p.param_value,
+                other => panic!("{name}: {other:?}"),
             });
-            let list = v.handle(
-                Duration::ZERO,
-                GCS,
-                &Message::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
-                    target_system: 1,
-                    target_component: 1,
-                }),
-            );
+            let list = list_params(v);
             let listed = ["RC1_DZ", "RC3_DZ"].map(|name| {
                 list.iter()
                     .find_map(|m| match m {
@@ -2844,36 +2851,17 @@ mod tests {
     #[test]
     fn parameters_carry_their_ardupilot_types() {
         let mut v = boat();
-        let read = |v: &mut Vehicle, name: &str| {
-            v.handle(
-                Duration::ZERO,
-                GCS,
-                &Message::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
-                    param_index: -1,
-                    target_system: 1,
-                    target_component: 1,
-                    param_id: name.into(),
-                }),
-            )
-        };
-        let out = read(&mut v, "SYSID_THISMAV");
+        let out = read_param(&mut v, "SYSID_THISMAV");
         let Some(Message::PARAM_VALUE(p)) = out.first() else {
             panic!("{out:?}")
         };
         assert_eq!(p.param_type, MavParamType::MAV_PARAM_TYPE_INT16);
         assert_eq!(p.param_value, 1.0);
         assert!(
-            read(&mut v, "NO_SUCH_PARAM").is_empty(),
+            read_param(&mut v, "NO_SUCH_PARAM").is_empty(),
             "no answer, as ArduPilot"
         );
-        let list = v.handle(
-            Duration::ZERO,
-            GCS,
-            &Message::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
-                target_system: 1,
-                target_component: 1,
-            }),
-        );
+        let list = list_params(&mut v);
         assert_eq!(list.len(), v.params().len());
         assert!(list.len() >= 40);
         // a set is answered with the value in force; WP_SPEED drives the boat
