@@ -1343,10 +1343,7 @@ impl Simulation {
         current: [f64; 2],
     ) -> Option<([f64; 3], [f64; 2])> {
         let pos = [s.eta[0], s.eta[1]];
-        let d = (q[0] - pos[0]).hypot(q[1] - pos[1]);
-        let chi = (q[1] - pos[1]).atan2(q[0] - pos[0]);
         let cruise = self.sched.cruise;
-        let speed = cruise.min((2.0 * self.sched.decel * d).sqrt());
         match mode {
             Escape::DriveOut => {
                 // Out along the clearance's gradient where the boat is (the escape point lies
@@ -1370,6 +1367,9 @@ impl Simulation {
                 )
             }
             Escape::Turn => {
+                let d = (q[0] - pos[0]).hypot(q[1] - pos[1]);
+                let chi = (q[1] - pos[1]).atan2(q[0] - pos[0]);
+                let speed = cruise.min((2.0 * self.sched.decel * d).sqrt());
                 let out = guidance::track_force(
                     &self.config.vessel,
                     &self.tracking_gains(),
